@@ -1,0 +1,107 @@
+r"""Exact integration for small chains: matrix exponentials with a polynomial input.
+
+On each interval :math:`[t_k, t_k + \Delta]` the input is the degree-p polynomial
+interpolating v at the (interior) Chebyshev points, :math:`v(t_k + \sigma\Delta) = \sum_j c_j \sigma^j`;
+for that input the step
+
+.. math::
+
+    y_{k+1} = e^{A\Delta} y_k + \sum_{j=0}^{p} j!\,\Gamma_j c_j, \qquad
+    \Gamma_j = \int_0^1 e^{A\Delta(1-\sigma)} B\Delta\,\frac{\sigma^j}{j!}\,d\sigma,
+
+is exact, and all :math:`\Gamma_j` come from one exponential of the block matrix
+``[[AΔ, GΔ, 0, …], [0, 0, I, …], …]`` (Van Loan's construction). With p ≥ 1 this is exact
+for piecewise-linear (sampled) inputs, as ``control.forced_response`` assumes; for a smooth
+v the interpolation error is :math:`O(\Delta^{p+1} \|v^{(p+1)}\|)`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from math import factorial
+
+import numpy as np
+import scipy.linalg as la
+from numpy.typing import NDArray
+
+from .base import InputFunction, IntegrationStats, LinearIntegrator
+
+__all__ = ["ExactIntegrator"]
+
+FloatArray = NDArray[np.float64]
+
+
+class ExactIntegrator(LinearIntegrator):
+    """Matrix-exponential stepping (dense): exact for polynomial inputs on each interval.
+
+    Parameters
+    ----------
+    degree : int
+        Degree p of the input interpolant on each interval (default 5).
+    """
+
+    name = "exact"
+
+    def __init__(self, A, G, *, rtol: float, atol: float, degree: int = 5) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(A, G, rtol=rtol, atol=atol)
+        self.degree = int(degree)
+        p = self.degree
+        # Chebyshev points of the first kind: interior, so a jump at a breakpoint is never
+        # sampled from the wrong side
+        self.nodes = 0.5 * (1.0 - np.cos(np.pi * (2 * np.arange(p + 1) + 1) / (2 * p + 2)))
+        vander = np.vander(self.nodes, p + 1, increasing=True)
+        self.vinv = np.linalg.inv(vander)
+        self._dense = self.A.toarray()
+
+    def propagators(self, delta: float) -> tuple[FloatArray, FloatArray]:
+        """(Φ, Γ) for a step Δ: Φ = e^{AΔ} (n×n), Γ = [0!Γ_0 … p!Γ_p] (n × m(p+1))."""
+        n, m = self.G.shape
+        p = self.degree
+        size = n + m * (p + 1)
+        big = np.zeros((size, size))
+        big[:n, :n] = self._dense * delta
+        big[:n, n : n + m] = self.G * delta
+        for j in range(p):
+            r = n + j * m
+            big[r : r + m, r + m : r + 2 * m] = np.eye(m)
+        ex = la.expm(big)
+        phi = ex[:n, :n]
+        gam = ex[:n, n:].copy()
+        for j in range(p + 1):
+            gam[:, j * m : (j + 1) * m] *= factorial(j)
+        return phi, gam
+
+    def _run(
+        self,
+        y0: FloatArray,
+        grid: FloatArray,
+        inputs: InputFunction,
+        record: Callable[[int, FloatArray], None],
+        restart: NDArray[np.bool_],
+    ) -> IntegrationStats:
+        stats = IntegrationStats(method=self.name)
+        record(0, y0)
+        if grid.size == 1:
+            return stats
+        deltas = np.diff(grid)
+        m = self.G.shape[1]
+        p = self.degree
+        # one evaluation of v at every interpolation node of every interval
+        tnodes = (grid[:-1, None] + deltas[:, None] * self.nodes[None, :]).ravel()
+        vals = np.asarray(inputs(tnodes), dtype=float).reshape(deltas.size, p + 1, m)
+        coeffs = np.einsum("jl,klm->kjm", self.vinv, vals).reshape(deltas.size, (p + 1) * m)
+        # group equal step lengths (np.linspace grids differ only by rounding)
+        tol = 1e-10 * float(deltas.max())
+        keys = np.round(deltas / tol).astype(np.int64) if tol > 0 else np.zeros(deltas.size, int)
+        cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+        y = y0.copy()
+        for k, key in enumerate(keys):
+            if key not in cache:
+                cache[int(key)] = self.propagators(float(deltas[k]))
+                stats.n_factorizations += 1
+            phi, gam = cache[int(key)]
+            y = phi @ y + gam @ coeffs[k]
+            stats.n_steps += 1
+            record(k + 1, y)
+        stats.message = f"exact exponential steps, input degree {p}"
+        return stats

@@ -1,0 +1,247 @@
+r"""Radau IIA (order 5) for ẏ = A y + G v(t) with banded LU: L-stable, O(N) per step.
+
+Radau IIA is L-stable and stiffly accurate: the stability function vanishes at
+:math:`-\infty`, so rough initial data (x₀ ~ N(0, 1) per agent) is damped the way the heat
+equation damps it, instead of ringing as with Crank–Nicolson (whose stability function
+tends to −1). It is also algebraically stable, so a chain that is dissipative in a weighted
+norm stays dissipative in that norm numerically.
+
+Because the problem is linear with an exact Jacobian, the collocation system is solved
+exactly with one real and one complex shifted solve (the transformation of Hairer &
+Wanner, as in ``scipy.integrate.Radau``, whose constants are used here). The local error
+estimate and the step-size controller follow the same source.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import SimulationError
+from ._shifted import ShiftedSolverFactory
+from .base import InputFunction, IntegrationStats, LinearIntegrator
+
+__all__ = ["RadauIntegrator"]
+
+FloatArray = NDArray[np.float64]
+
+S6 = 6**0.5
+C = np.array([(4 - S6) / 10, (4 + S6) / 10, 1.0])
+E = np.array([-13 - 7 * S6, -13 + 7 * S6, -1]) / 3
+MU_REAL = 3 + 3 ** (2 / 3) - 3 ** (1 / 3)
+MU_COMPLEX = 3 + 0.5 * (3 ** (1 / 3) - 3 ** (2 / 3)) - 0.5j * (3 ** (5 / 6) + 3 ** (7 / 6))
+T = np.array(
+    [
+        [0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
+        [0.25021312296533332, 0.20412935229379994, -0.38294211275726192],
+        [1, 1, 0],
+    ]
+)
+TI = np.array(
+    [
+        [4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
+        [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
+        [0.50287263494578682, -2.57192694985560522, 0.59603920482822492],
+    ]
+)
+TI_REAL = TI[0]
+TI_COMPLEX = TI[1] + 1j * TI[2]
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+SAFETY = 0.9
+
+
+TRANSIENT_BOUNDS = {8: 4.5e-7, 12: 6.0e-8, 16: 1.5e-8, 24: 2.0e-9, 32: 4.7e-10, 48: 6.2e-11}
+"""max over z ≤ 0 of |R(z)^M − e^{Mz}| for Radau IIA's R (checked in the tests)."""
+
+
+def _transient_steps_for(rtol: float) -> int:
+    for m, bound in TRANSIENT_BOUNDS.items():
+        if bound <= rtol / 4:
+            return m
+    return max(TRANSIENT_BOUNDS)
+
+
+def _rms(x: FloatArray) -> float:
+    return float(np.sqrt(np.mean(np.abs(x) ** 2)))
+
+
+class RadauIntegrator(LinearIntegrator):
+    """Adaptive Radau IIA(5) with cached banded factorisations of (μ/h) I − A.
+
+    Parameters
+    ----------
+    max_steps : int
+        Give up (SimulationError) after this many steps.
+    first_step : float, optional
+        Initial step of the adaptive phase; default from the first interval.
+    transient_steps : int, optional
+        Equal steps M taken, without error control, across the first interval and every
+        interval that starts at a breakpoint of the input (default 16). Rough data decays
+        there through a stiff transient that per-step error control would resolve with
+        hundreds of tiny steps. It needs none: for every mode z = λh ≤ 0 the M-step
+        propagator R(z)^M of Radau IIA differs from e^{Mz} by at most 1.5e-8 for M = 16
+        (2e-9 for M = 24), whatever the stiffness, because R is L-stable and the bound is
+        scale-invariant. Default: the smallest M of :data:`TRANSIENT_BOUNDS` whose bound is
+        below rtol / 4.
+    """
+
+    name = "radau"
+
+    def __init__(  # type: ignore[no-untyped-def]
+        self,
+        A,
+        G,
+        *,
+        rtol: float,
+        atol: float,
+        max_steps: int = 100_000,
+        first_step=None,
+        transient_steps: int | None = None,
+    ) -> None:
+        super().__init__(A, G, rtol=rtol, atol=atol)
+        self.max_steps = int(max_steps)
+        self.first_step = first_step
+        if transient_steps is None:
+            transient_steps = _transient_steps_for(rtol)
+        self.transient_steps = int(transient_steps)
+        if self.transient_steps < 1:
+            from ..errors import ParameterError
+
+            raise ParameterError(f"`transient_steps` must be >= 1, got {transient_steps}")
+        self._factory = ShiftedSolverFactory(self.A)
+        # work in the factory's (narrow-band) order; un-permute only when recording
+        perm = self._factory.perm
+        self._perm = perm
+        self._inv = np.empty_like(perm)
+        self._inv[perm] = np.arange(perm.size)
+        self.A = self._factory.matrix
+        self.G = self.G[perm]
+        self._lu: dict[float, tuple[Callable, Callable]] = {}
+
+    def _solvers(self, h: float, stats: IntegrationStats) -> tuple[Callable, Callable]:
+        if h not in self._lu:
+            if len(self._lu) >= 4:
+                self._lu.pop(next(iter(self._lu)))
+            self._lu[h] = (
+                self._factory.factor(MU_REAL / h),
+                self._factory.factor(complex(MU_COMPLEX / h)),
+            )
+            stats.n_factorizations += 1
+        return self._lu[h]
+
+    def _rhs_stages(self, ts: FloatArray, y: FloatArray, inputs: InputFunction) -> FloatArray:
+        """A y + G v(t_i) at the stage times ts, shape (len(ts), n)."""
+        v = np.asarray(inputs(ts), dtype=float)  # (k, m)
+        return (self.A @ y)[None, :] + v @ self.G.T
+
+    def _stage_solve(
+        self, t: float, y: FloatArray, h: float, inputs: InputFunction, stats: IntegrationStats
+    ) -> tuple[FloatArray, FloatArray, Callable]:
+        """One Radau step of size h: return (y_new, Z, real solver)."""
+        solve_real, solve_complex = self._solvers(h, stats)
+        ts = t + h * C
+        ts[-1] = np.nextafter(t + h, t)  # left limit: inputs may jump at a breakpoint
+        F = self._rhs_stages(ts, y, inputs)  # (3, n): stage right-hand sides at Z = 0
+        # linear problem, exact Jacobian: one Newton step solves the collocation system
+        w_real = solve_real(TI_REAL @ F)
+        w_complex = solve_complex(TI_COMPLEX @ F)
+        Z = np.outer(T[:, 0], w_real)
+        Z += np.outer(T[:, 1], w_complex.real)
+        Z += np.outer(T[:, 2], w_complex.imag)
+        return y + Z[-1], Z, solve_real
+
+    def _rhs(self, t: float, y: FloatArray, inputs: InputFunction) -> FloatArray:
+        return self.A @ y + self.G @ np.asarray(inputs(np.array([t])), dtype=float)[0]
+
+    def _run(
+        self,
+        y0: FloatArray,
+        grid: FloatArray,
+        inputs: InputFunction,
+        record: Callable[[int, FloatArray], None],
+        restart: NDArray[np.bool_],
+    ) -> IntegrationStats:
+        stats = IntegrationStats(method=self.name)
+        rtol, atol = self.rtol, self.atol
+        inv = self._inv
+        t, y = float(grid[0]), y0[self._perm]
+        record(0, y0)
+        h_ctrl = float(self.first_step) if self.first_step is not None else 0.0
+        h_old: float | None = None
+        err_old: float | None = None
+        for j in range(1, grid.size):
+            t_end = float(grid[j])
+            if restart[j - 1]:
+                # stiff transient: M equal steps, accurate for every mode (see class doc)
+                m = self.transient_steps
+                h = (t_end - t) / m
+                for i in range(m):
+                    self._check_budget(stats, t)
+                    y, _, _ = self._stage_solve(t, y, h, inputs, stats)
+                    t = t_end if i == m - 1 else t + h
+                    stats.n_steps += 1
+                    stats.extra["transient_steps"] = stats.extra.get("transient_steps", 0) + 1
+                if self.first_step is None or h_ctrl == 0.0:
+                    h_ctrl = h
+                h_old = err_old = None
+                record(j, y[inv])
+                continue
+            f = self._rhs(t, y, inputs)
+            while t < t_end:
+                remaining = t_end - t
+                # equal sub-steps to the next grid time: few distinct step sizes, so cached
+                # factorisations are reused (one per step size on a uniform output grid)
+                n_sub = max(1, int(np.ceil(remaining / h_ctrl * (1 - 1e-9))))
+                h = remaining / n_sub
+                self._check_budget(stats, t)
+                if t + h == t:
+                    raise SimulationError(f"radau: step size underflow at t={t:.6g}")
+                y_new, Z, solve_real = self._stage_solve(t, y, h, inputs, stats)
+                ZE = (E @ Z) / h
+                err = solve_real(f + ZE)
+                scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+                err_norm = _rms(err / scale)
+                if not np.isfinite(err_norm):
+                    raise SimulationError(f"radau: non-finite state at t={t:.6g}")
+                if err_norm > 1.0 and stats.n_rejected > 0:
+                    err = solve_real(self._rhs(t, y + err, inputs) + ZE)
+                    err_norm = _rms(err / scale)
+                if err_norm > 1.0:
+                    factor = self._predict(h, h_old, err_norm, err_old)
+                    h_ctrl = h * max(MIN_FACTOR, SAFETY * factor)
+                    stats.n_rejected += 1
+                    continue
+                stats.n_steps += 1
+                y = y_new
+                t = t_end if n_sub == 1 else t + h
+                f = self._rhs(t, y, inputs)
+                factor = min(MAX_FACTOR, SAFETY * self._predict(h, h_old, err_norm, err_old))
+                h_old, err_old = h, err_norm
+                if not 1.0 <= factor < 1.2:  # hysteresis keeps the factorisation
+                    h_ctrl = h * factor
+            record(j, y[inv])
+        stats.message = f"radau IIA(5), rtol={rtol:g}, atol={atol:g}"
+        stats.extra["bandwidth"] = [self._factory.kl, self._factory.ku]
+        stats.extra["linear_solver"] = self._factory.kind
+        return stats
+
+    def _check_budget(self, stats: IntegrationStats, t: float) -> None:
+        if stats.n_steps + stats.n_rejected >= self.max_steps:
+            raise SimulationError(
+                f"radau: {self.max_steps} steps reached at t={t:.6g}; raise `max_steps` "
+                "or loosen `rtol`/`atol`"
+            )
+
+    @staticmethod
+    def _predict(h: float, h_old: float | None, err: float, err_old: float | None) -> float:
+        """Gustafsson's predictive controller, as in scipy.integrate.Radau."""
+        if err == 0:
+            return MAX_FACTOR
+        if err_old is None or h_old is None:
+            multiplier = 1.0
+        else:
+            multiplier = h / h_old * (err_old / err) ** 0.25
+        return min(1.0, multiplier) * err ** -0.25

@@ -1,0 +1,246 @@
+r"""python-control plants of the chain: open loop (inputs u, w) and closed loop (input w).
+
+The plant is written in the error coordinates :math:`y = x - \bar x` of (10)–(12), the
+deviation from the target formation, because a python-control ``StateSpace`` is linear:
+
+.. math::
+
+    \dot y = (D \otimes L)\,y + B\,(u + w), \qquad
+    \text{leader\_error} = y_N, \qquad z = (I \otimes W^{1/2})\,y,
+
+where the input ``u`` is the leader's control relative to its feed-forward
+:math:`\bar x'(1)` (the paper's U in (12)). The leader law (9) closes the loop as
+:math:`u = -K\,\text{leader\_error}` (13). Positions are :math:`x_i = \bar x(\theta_i) + y_i`.
+The anchor's constant offset (when :math:`x(0) \ne \bar x(0)`) is an affine term the
+simulation carries; it does not change any transfer function.
+
+Large chains stay sparse (:class:`SparseStateSpace`); :meth:`SparseStateSpace.to_statespace`
+refuses a dense python-control model that would exceed ``max_dense_bytes``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from .discretize import Chain, ChainOperators
+from .errors import DenseSizeError, ParameterError
+from .model import FormationNetwork
+
+__all__ = [
+    "DEFAULT_MAX_DENSE_BYTES",
+    "OUTPUT_KINDS",
+    "SparseStateSpace",
+    "closed_loop",
+    "open_loop",
+]
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_MAX_DENSE_BYTES = 512 * 2**20
+"""Default ceiling for a dense python-control model (about N ≤ 4000 agents)."""
+
+OUTPUT_KINDS = ("leader_error", "z", "agents")
+"""Output groups: leader error (2), weighted formation error z (2N), every agent's error (2N)."""
+
+
+def _labels(prefix: str, count: int) -> list[str]:
+    return [f"{prefix}[{i}]" for i in range(count)]
+
+
+@dataclass(frozen=True)
+class SparseStateSpace:
+    """A linear system ẋ = A x + B u, y = C x + D u kept sparse, with python-control names.
+
+    ``A`` and ``C`` are scipy sparse CSR matrices; ``B`` and ``D`` dense (few inputs).
+    """
+
+    A: sp.csr_matrix
+    B: FloatArray
+    C: sp.csr_matrix
+    D: FloatArray
+    state_labels: tuple[str, ...]
+    input_labels: tuple[str, ...]
+    output_labels: tuple[str, ...]
+    name: str
+
+    @property
+    def nstates(self) -> int:
+        return int(self.A.shape[0])
+
+    @property
+    def ninputs(self) -> int:
+        return int(self.B.shape[1])
+
+    @property
+    def noutputs(self) -> int:
+        return int(self.C.shape[0])
+
+    def dense_bytes(self) -> int:
+        """Bytes of the four dense float64 matrices python-control would hold."""
+        n, m, p = self.nstates, self.ninputs, self.noutputs
+        return 8 * (n * n + n * m + p * n + p * m)
+
+    def output_index(self, group: str) -> NDArray[np.intp]:
+        """Row indices of the outputs whose label starts with ``group[``."""
+        idx = [i for i, lab in enumerate(self.output_labels) if lab.startswith(group + "[")]
+        if not idx:
+            raise ParameterError(f"no output group {group!r}; outputs are {self._groups()}")
+        return np.asarray(idx, dtype=np.intp)
+
+    def _groups(self) -> list[str]:
+        return sorted({lab.split("[")[0] for lab in self.output_labels})
+
+    def to_statespace(self, *, max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES) -> control.StateSpace:
+        """The same system as a dense python-control ``StateSpace`` with named signals.
+
+        Raises
+        ------
+        DenseSizeError
+            If the dense matrices would need more than ``max_dense_bytes``.
+        """
+        need = self.dense_bytes()
+        if need > max_dense_bytes:
+            raise DenseSizeError(
+                f"a dense python-control model of {self.nstates} states needs "
+                f"{need / 2**20:.0f} MiB, above `max_dense_bytes` = {max_dense_bytes / 2**20:.0f} "
+                "MiB; use the sparse form (scenario.sparse_plant() / sparse_closed_loop()) or "
+                "raise `max_dense_bytes`"
+            )
+        return control.ss(
+            self.A.toarray(),
+            np.array(self.B),
+            self.C.toarray(),
+            np.array(self.D),
+            states=list(self.state_labels),
+            inputs=list(self.input_labels),
+            outputs=list(self.output_labels),
+            name=self.name,
+        )
+
+
+def _output_matrices(ops: ChainOperators, outputs: Sequence[str]) -> tuple[sp.csr_matrix, list[str]]:
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    unknown = [o for o in outputs if o not in OUTPUT_KINDS]
+    if unknown or not outputs:
+        raise ParameterError(f"`outputs` must be a non-empty subset of {OUTPUT_KINDS}, got {list(outputs)}")
+    if len(set(outputs)) != len(outputs):
+        raise ParameterError(f"`outputs` lists a group twice: {list(outputs)}")
+    blocks, labels = [], []
+    for kind in outputs:
+        if kind == "leader_error":
+            blocks.append(ops.C_leader)
+            labels += _labels("leader_error", 2)
+        elif kind == "z":
+            blocks.append(ops.C_z)
+            labels += _labels("z", ops.n_states)
+        else:
+            blocks.append(sp.identity(ops.n_states, format="csr"))
+            labels += _labels("agent_error", ops.n_states)
+    return sp.vstack(blocks, format="csr"), labels
+
+
+def _state_labels(n_agents: int) -> tuple[str, ...]:
+    return tuple(f"y{a + 1}[{i}]" for a in range(2) for i in range(1, n_agents + 1))
+
+
+def open_loop(
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    *,
+    outputs: Sequence[str] = ("leader_error", "z"),
+) -> SparseStateSpace:
+    """The open-loop chain with inputs ``u[0], u[1]`` (leader) and ``w[0], w[1]`` (disturbance).
+
+    Parameters
+    ----------
+    network : FormationNetwork
+        Supplies D (the gain K is not used in the open loop).
+    n_agents : int or Chain
+        Number of agents N (or the chain itself).
+    outputs : sequence of str
+        Output groups from :data:`OUTPUT_KINDS`, in order.
+    """
+    ops = ChainOperators(n_agents, network.diffusion)
+    c, out_labels = _output_matrices(ops, outputs)
+    b = np.hstack([ops.B, ops.B])
+    return SparseStateSpace(
+        A=ops.A,
+        B=b,
+        C=c,
+        D=np.zeros((c.shape[0], 4)),
+        state_labels=_state_labels(ops.chain.n_agents),
+        input_labels=("u[0]", "u[1]", "w[0]", "w[1]"),
+        output_labels=tuple(out_labels),
+        name="chain",
+    )
+
+
+def closed_loop(
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    *,
+    outputs: Sequence[str] = ("leader_error", "z"),
+) -> SparseStateSpace:
+    """The chain under the leader law (13), u = −K y_N, with inputs ``w[0], w[1]`` (sparse)."""
+    ops = ChainOperators(n_agents, network.diffusion)
+    c, out_labels = _output_matrices(ops, outputs)
+    return SparseStateSpace(
+        A=ops.closed_loop_A(network.gain),
+        B=np.array(ops.B),
+        C=c,
+        D=np.zeros((c.shape[0], 2)),
+        state_labels=_state_labels(ops.chain.n_agents),
+        input_labels=("w[0]", "w[1]"),
+        output_labels=tuple(out_labels),
+        name="closed_loop",
+    )
+
+
+def leader_law_system(network: FormationNetwork) -> control.StateSpace:
+    """The static leader law (13) u = −K · leader_error as a python-control system."""
+    return control.ss(
+        np.zeros((0, 0)),
+        np.zeros((0, 2)),
+        np.zeros((2, 0)),
+        -np.array(network.gain),
+        inputs=_labels("leader_error", 2),
+        outputs=_labels("u", 2),
+        name="leader",
+    )
+
+
+def interconnected_closed_loop(
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    *,
+    outputs: Sequence[str] = ("leader_error", "z"),
+    max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES,
+) -> control.StateSpace:
+    """The closed loop built by ``control.interconnect`` from the plant and the leader law.
+
+    The interconnection of a linear plant with a static gain is exact; the result agrees
+    with :func:`closed_loop` to rounding (checked in the tests).
+    """
+    outs = list(outputs)
+    if "leader_error" not in outs:
+        outs = ["leader_error", *outs]
+    plant_sparse = open_loop(network, n_agents, outputs=outs)
+    plant = plant_sparse.to_statespace(max_dense_bytes=max_dense_bytes)
+    wanted = [lab for lab in plant_sparse.output_labels if lab.split("[")[0] in outputs]
+    sys = control.interconnect(
+        [plant, leader_law_system(network)],
+        inplist=["w[0]", "w[1]"],
+        outlist=wanted,
+        inputs=["w[0]", "w[1]"],
+        outputs=wanted,
+        states=list(plant_sparse.state_labels),
+        name="closed_loop",
+    )
+    return sys

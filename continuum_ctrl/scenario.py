@@ -1,0 +1,392 @@
+"""Scenario files (TOML) and the :class:`Scenario` entry point.
+
+Every key has a default; an empty file is the paper's first example (§5): 10 agents,
+D = 0.015 I, K = diag(5, 8), w(t) = [e^{−t/2}, 1/(2t+1)], x₀ ~ N(0, 1), t ∈ [0, 40]. The
+paper does not print its formation coefficients; the default is the straight segment
+x̄(θ) = (θ, θ/2) from the anchor at the origin (a1 = a3 = 0, as the anchor requires).
+
+Files are parsed with the standard library's ``tomllib`` and never evaluated. Unknown or
+misspelt keys are refused with the closest valid key.
+
+.. code-block:: toml
+
+    [network]
+    n_agents = 10
+    D = [0.015, 0.015]        # two numbers = diagonal, or [[d11, d12], [d21, d22]]
+    scheme = "chain"
+
+    [anchor]
+    position = [0.0, 0.0]
+
+    [leader]
+    K = [5.0, 8.0]            # two numbers = diagonal, or a 2x2 matrix
+
+    [formation]
+    coefficients = [[0.0, 1.0], [0.0, 0.5]]   # [[a1, a2], [a3, a4]], eq. (8)
+
+    [disturbance]
+    kind = "paper"            # "paper" | "none" | "constant" | "step" | "sine"
+
+    [simulation]
+    t_final = 40.0
+    samples = 401
+    method = "auto"           # "auto" | "exact" | "radau"
+    initial = { kind = "gaussian", seed = 0, std = 1.0 }
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validate import as_int, as_positive_float
+from .discretize import Chain
+from .disturbances import Disturbance, disturbance_from_spec
+from .errors import ParameterError, ScenarioError
+from .formation import LinearFormation
+from .model import FormationNetwork
+from .plant import (
+    DEFAULT_MAX_DENSE_BYTES,
+    SparseStateSpace,
+    closed_loop,
+    interconnected_closed_loop,
+    open_loop,
+)
+from .simulate import SimulationResult, gaussian_positions, simulate
+
+__all__ = ["PAPER_FORMATION", "InitialCondition", "Scenario"]
+
+FloatArray = NDArray[np.float64]
+
+PAPER_FORMATION = ((0.0, 1.0), (0.0, 0.5))
+"""Default formation coefficients [[a1, a2], [a3, a4]] (the paper does not print its own)."""
+
+_SCHEMA: dict[str, dict[str, Any]] = {
+    "network": {"n_agents": 10, "D": [0.015, 0.015], "scheme": "chain"},
+    "anchor": {"position": [0.0, 0.0]},
+    "leader": {"K": [5.0, 8.0]},
+    "formation": {"coefficients": [list(r) for r in PAPER_FORMATION]},
+    "disturbance": {"kind": "paper"},
+    "simulation": {
+        "t_final": 40.0,
+        "samples": 401,
+        "method": "auto",
+        "initial": {"kind": "gaussian", "seed": 0, "std": 1.0, "mean": 0.0},
+    },
+}
+_DISTURBANCE_KEYS = {"kind", "value", "time", "amplitude", "frequency", "phase"}
+_INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation": set()}
+SCHEMES = ("chain",)
+
+
+def _suggest(key: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(key, options, n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(
+                f"unknown key `{where}{key}`{_suggest(key, sorted(allowed))}; "
+                f"valid keys: {sorted(allowed)}"
+            )
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """How x₀ is made: ``gaussian`` (seeded N(mean, std²), the paper), ``zero``, ``formation``."""
+
+    kind: str = "gaussian"
+    seed: int | None = 0
+    std: float = 1.0
+    mean: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in _INITIAL_KINDS:
+            raise ScenarioError(
+                f"`simulation.initial.kind` must be one of {sorted(_INITIAL_KINDS)}, "
+                f"got {self.kind!r}"
+            )
+        if self.seed is not None:
+            object.__setattr__(self, "seed", as_int("simulation.initial.seed", self.seed, minimum=0))
+        object.__setattr__(self, "std", as_positive_float("simulation.initial.std", self.std, allow_zero=True))
+        if isinstance(self.mean, bool) or not isinstance(self.mean, (int, float)):
+            raise ScenarioError(f"`simulation.initial.mean` must be a number, got {self.mean!r}")
+        if not np.isfinite(self.mean):
+            raise ScenarioError(f"`simulation.initial.mean` must be finite, got {self.mean!r}")
+
+    def positions(self, network: FormationNetwork, chain: Chain) -> FloatArray:
+        if self.kind == "gaussian":
+            return gaussian_positions(chain.n_agents, seed=self.seed, mean=self.mean, std=self.std)
+        if self.kind == "zero":
+            return np.zeros((chain.n_agents, 2))
+        return network.formation.position(chain.theta)
+
+    def to_dict(self) -> dict[str, Any]:
+        if self.kind == "gaussian":
+            return {"kind": self.kind, "seed": self.seed, "std": self.std, "mean": self.mean}
+        return {"kind": self.kind}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated experiment: network, leader, formation, disturbance, simulation.
+
+    ``Scenario()`` is the paper's first example; :meth:`from_toml` reads a scenario file.
+
+    Parameters
+    ----------
+    network : FormationNetwork
+    n_agents : int
+        Agents N in the chain (the leader included, the anchor not).
+    disturbance : Disturbance
+    t_final : float
+    samples : int
+        Output times ``linspace(0, t_final, samples)``.
+    initial : InitialCondition
+    method : str
+        Integrator name for :meth:`simulate`.
+    scheme : str
+        Discretisation (``"chain"``).
+    name : str
+        A label used in reports and figure titles.
+    """
+
+    network: FormationNetwork = field(
+        default_factory=lambda: FormationNetwork([0.015, 0.015], [5.0, 8.0], PAPER_FORMATION)
+    )
+    n_agents: int = 10
+    disturbance: Disturbance = field(default_factory=lambda: disturbance_from_spec({}))
+    t_final: float = 40.0
+    samples: int = 401
+    initial: InitialCondition = field(default_factory=InitialCondition)
+    method: str = "auto"
+    scheme: str = "chain"
+    name: str = "paper"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.network, FormationNetwork):
+            raise ParameterError(
+                f"`network` must be a FormationNetwork, got {type(self.network).__name__}"
+            )
+        object.__setattr__(self, "n_agents", Chain(self.n_agents).n_agents)
+        if not isinstance(self.disturbance, Disturbance):
+            raise ParameterError(
+                f"`disturbance` must be a Disturbance, got {type(self.disturbance).__name__}"
+            )
+        object.__setattr__(self, "t_final", as_positive_float("t_final", self.t_final))
+        object.__setattr__(self, "samples", as_int("samples", self.samples, minimum=2))
+        if self.scheme not in SCHEMES:
+            raise ParameterError(f"`scheme` must be one of {list(SCHEMES)}, got {self.scheme!r}")
+        if self.method not in ("auto", "exact", "radau"):
+            raise ParameterError(
+                f"`method` must be 'auto', 'exact' or 'radau', got {self.method!r}"
+            )
+
+    # -- construction ---------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, name: str = "scenario") -> Scenario:
+        """Build from a mapping with the TOML file's layout (all keys optional)."""
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
+        _check_keys(data, set(_SCHEMA), "")
+        tables: dict[str, dict[str, Any]] = {}
+        for section, defaults in _SCHEMA.items():
+            given = data.get(section, {})
+            if not isinstance(given, Mapping):
+                raise ScenarioError(f"`{section}` must be a table, got {given!r}")
+            allowed = _DISTURBANCE_KEYS if section == "disturbance" else set(defaults)
+            _check_keys(given, allowed, f"{section}.")
+            tables[section] = {**defaults, **given}
+        try:
+            return cls._from_tables(tables, name)
+        except ScenarioError:
+            raise
+        except ParameterError as exc:
+            raise ScenarioError(str(exc)) from exc
+
+    @classmethod
+    def _from_tables(cls, t: dict[str, dict[str, Any]], name: str) -> Scenario:
+        net, leader, form = t["network"], t["leader"], t["formation"]
+        try:
+            network = FormationNetwork(
+                _named("network.D", net["D"]),
+                _named("leader.K", leader["K"]),
+                LinearFormation(_named("formation.coefficients", form["coefficients"])),
+                anchor=_named("anchor.position", t["anchor"]["position"]),
+            )
+        except ParameterError as exc:
+            raise ScenarioError(_rename(str(exc))) from exc
+        dist_spec = {k: v for k, v in t["disturbance"].items()}
+        disturbance = disturbance_from_spec(dist_spec, where="disturbance")
+        sim = t["simulation"]
+        init = sim["initial"]
+        if not isinstance(init, Mapping):
+            raise ScenarioError(f"`simulation.initial` must be a table, got {init!r}")
+        kind = init.get("kind", "gaussian")
+        if kind not in _INITIAL_KINDS:
+            raise ScenarioError(
+                f"`simulation.initial.kind` must be one of {sorted(_INITIAL_KINDS)}, got {kind!r}"
+            )
+        _check_keys(init, {"kind", *_INITIAL_KINDS[kind]}, "simulation.initial.")
+        initial = InitialCondition(**{"kind": kind, **{k: v for k, v in init.items() if k != "kind"}})
+        for key in ("n_agents",):
+            if isinstance(net[key], bool) or not isinstance(net[key], int):
+                raise ScenarioError(f"`network.n_agents` must be an integer, got {net[key]!r}")
+        if isinstance(sim["samples"], bool) or not isinstance(sim["samples"], int):
+            raise ScenarioError(f"`simulation.samples` must be an integer, got {sim['samples']!r}")
+        try:
+            return cls(
+                network=network,
+                n_agents=net["n_agents"],
+                disturbance=disturbance,
+                t_final=sim["t_final"],
+                samples=sim["samples"],
+                initial=initial,
+                method=sim["method"],
+                scheme=net["scheme"],
+                name=name,
+            )
+        except ParameterError as exc:
+            raise ScenarioError(_rename(str(exc))) from exc
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scenario:
+        """Read a scenario file. Errors name the file, and the line for TOML syntax errors."""
+        p = Path(path)
+        try:
+            raw = p.read_bytes()
+        except FileNotFoundError as exc:
+            raise ScenarioError(f"scenario file not found: {p}") from exc
+        except IsADirectoryError as exc:
+            raise ScenarioError(f"scenario path is a directory, not a file: {p}") from exc
+        except OSError as exc:
+            raise ScenarioError(f"cannot read scenario file {p}: {exc.strerror}") from exc
+        try:
+            data = tomllib.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{p}: not UTF-8 text ({exc.reason})") from exc
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{p}: TOML syntax error: {exc}") from exc
+        try:
+            return cls.from_dict(data, name=p.stem)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{p}: {exc}") from exc
+
+    def with_changes(self, **changes: Any) -> Scenario:
+        """A copy with fields replaced (validated again)."""
+        return replace(self, **changes)
+
+    # -- the user API -----------------------------------------------------------------
+    @property
+    def chain(self) -> Chain:
+        return Chain(self.n_agents)
+
+    @property
+    def time(self) -> FloatArray:
+        """Output times linspace(0, t_final, samples)."""
+        return np.linspace(0.0, self.t_final, self.samples)
+
+    def sparse_plant(self, *, outputs: tuple[str, ...] = ("leader_error", "z")) -> SparseStateSpace:
+        """The open-loop chain (inputs u, w) in sparse form, any N."""
+        return open_loop(self.network, self.chain, outputs=outputs)
+
+    def sparse_closed_loop(
+        self, *, outputs: tuple[str, ...] = ("leader_error", "z")
+    ) -> SparseStateSpace:
+        """The closed loop under the leader law (input w) in sparse form, any N."""
+        return closed_loop(self.network, self.chain, outputs=outputs)
+
+    def plant(
+        self,
+        *,
+        outputs: tuple[str, ...] = ("leader_error", "z"),
+        max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES,
+    ) -> control.StateSpace:
+        """The open-loop plant as a python-control ``StateSpace``.
+
+        Inputs ``u[0], u[1]`` (leader control, relative to its feed-forward x̄'(1)) and
+        ``w[0], w[1]`` (boundary disturbance); outputs ``leader_error[0..1]`` and
+        ``z[0..2N-1]`` (|z|² = discrete ∫|y|²dθ), plus ``agent_error[...]`` if asked.
+        """
+        return self.sparse_plant(outputs=outputs).to_statespace(max_dense_bytes=max_dense_bytes)
+
+    def closed_loop(
+        self,
+        *,
+        outputs: tuple[str, ...] = ("leader_error", "z"),
+        max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES,
+    ) -> control.StateSpace:
+        """The closed loop under the leader law (9), built with ``control.interconnect``."""
+        return interconnected_closed_loop(
+            self.network, self.chain, outputs=outputs, max_dense_bytes=max_dense_bytes
+        )
+
+    def initial_positions(self) -> FloatArray:
+        """x₀ (N × 2) as the scenario's ``initial`` table describes it."""
+        return self.initial.positions(self.network, self.chain)
+
+    def simulate(self, **options: Any) -> SimulationResult:
+        """Simulate the chain; keywords override ``time``, ``x0``, ``method``, ``rtol``…"""
+        self.network.check_anchor()
+        kwargs: dict[str, Any] = {
+            "x0": self.initial_positions(),
+            "disturbance": self.disturbance,
+            "method": self.method,
+        }
+        kwargs.update(options)
+        time = kwargs.pop("time", self.time)
+        return simulate(self.network, self.chain, time, **kwargs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as a TOML-layout mapping (JSON-ready)."""
+        net = self.network
+        return {
+            "name": self.name,
+            "network": {"n_agents": self.n_agents, "D": net.diffusion.tolist(), "scheme": self.scheme},
+            "anchor": {"position": net.anchor.tolist()},
+            "leader": {"K": net.gain.tolist()},
+            "formation": net.formation.to_dict(),
+            "disturbance": self.disturbance.to_dict(),
+            "simulation": {
+                "t_final": self.t_final,
+                "samples": self.samples,
+                "method": self.method,
+                "initial": self.initial.to_dict(),
+            },
+        }
+
+
+def _named(key: str, value: Any) -> Any:
+    if isinstance(value, (str, bool)) or value is None:
+        raise ScenarioError(f"`{key}` must be numbers, got {value!r}")
+    return value
+
+
+_RENAMES = {
+    "`diffusion`": "`network.D`",
+    "`gain`": "`leader.K`",
+    "`coefficients`": "`formation.coefficients`",
+    "`anchor`": "`anchor.position`",
+    "`n_agents`": "`network.n_agents`",
+    "`t_final`": "`simulation.t_final`",
+    "`samples`": "`simulation.samples`",
+    "`method`": "`simulation.method`",
+    "`scheme`": "`network.scheme`",
+}
+
+
+def _rename(message: str) -> str:
+    """Map Python parameter names in a message to the scenario file's keys."""
+    for old, new in _RENAMES.items():
+        message = message.replace(old, new)
+    return message
