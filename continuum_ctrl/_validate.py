@@ -18,12 +18,27 @@ def as_float_array(name: str, value: Any) -> FloatArray:
     if isinstance(value, (str, bytes)) or value is None:
         raise ParameterError(f"`{name}` must be numeric, got {value!r}")
     try:
-        arr = np.array(value, dtype=float)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be numeric, got {value!r}") from exc
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"`{name}` must be finite, got {_short(value)}")
+        raise ParameterError(f"`{name}` must be numeric, got {_short(value)}") from exc
+    if raw.dtype.kind in "bUSOV" and not (raw.dtype.kind == "O" and _all_real_numbers(raw)):
+        what = {"b": "booleans", "U": "strings", "S": "bytes"}.get(raw.dtype.kind, "non-numbers")
+        raise ParameterError(f"`{name}` must be numbers, got {what}: {_short(value)}")
+    if raw.dtype.kind == "c":
+        raise ParameterError(f"`{name}` must be real, got complex values: {_short(value)}")
+    try:
+        arr = np.array(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`{name}` must be numeric, got {_short(value)}") from exc
+    bad = ~np.isfinite(arr)
+    if np.any(bad):
+        where = "" if arr.ndim == 0 else f" at index {tuple(int(i) for i in np.argwhere(bad)[0])}"
+        raise ParameterError(f"`{name}` must be finite, got a non-finite value{where}")
     return arr
+
+
+def _all_real_numbers(arr: Any) -> bool:
+    return all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in np.ravel(arr))
 
 
 def as_vector2(name: str, value: Any) -> FloatArray:
@@ -87,7 +102,7 @@ def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> flo
     return x
 
 
-def frozen_array(arr: FloatArray) -> FloatArray:
+def frozen_array(arr: Any) -> FloatArray:
     """A read-only copy, so that frozen dataclasses stay frozen."""
     out = np.array(arr, dtype=float)
     out.setflags(write=False)

@@ -106,7 +106,7 @@ class Chain:
         return frozen_array(e)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ChainOperators:
     r"""Two-axis operators of the chain: :math:`\dot y = A y + B (U + w) + E\,y_0`.
 
@@ -142,12 +142,12 @@ class ChainOperators:
     @cached_property
     def B(self) -> FloatArray:
         """Leader boundary column D ⊗ (2/h) e_N (2N × 2): takes U + w."""
-        return np.kron(self.diffusion, self.chain.leader_vector[:, None])
+        return np.asarray(np.kron(self.diffusion, self.chain.leader_vector[:, None]), dtype=float)
 
     @cached_property
     def E(self) -> FloatArray:
         """Anchor column D ⊗ e₁/h² (2N × 2): takes the anchor's error y₀."""
-        return np.kron(self.diffusion, self.chain.anchor_vector[:, None])
+        return np.asarray(np.kron(self.diffusion, self.chain.anchor_vector[:, None]), dtype=float)
 
     @cached_property
     def C_leader(self) -> sp.csr_matrix:

@@ -30,7 +30,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-DisturbanceLike = Callable[[FloatArray], ArrayLike]
+DisturbanceLike = Callable[[Any], ArrayLike]
 
 
 class Disturbance:
@@ -50,6 +50,11 @@ class Disturbance:
         """Times where w is not smooth (integrators land on them); none by default."""
         return np.empty(0)
 
+    def jumps(self) -> FloatArray:
+        """Times where w is discontinuous (a stiff transient restarts there); a subset of
+        :meth:`breakpoints`, none by default."""
+        return np.empty(0)
+
     def square_integrable(self) -> bool | None:
         """Whether ∫₀^∞ |w|² dt < ∞ (the paper's assumption (5)); None if unknown."""
         return None
@@ -62,7 +67,7 @@ class Disturbance:
         return {"kind": self.kind}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PaperDisturbance(Disturbance):
     r"""The paper's w(t) = [e^{−t/2}, 1/(2t+1)] (§5)."""
 
@@ -78,7 +83,7 @@ class PaperDisturbance(Disturbance):
         return np.zeros(2)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NoDisturbance(Disturbance):
     """w ≡ 0."""
 
@@ -94,7 +99,7 @@ class NoDisturbance(Disturbance):
         return np.zeros(2)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ConstantDisturbance(Disturbance):
     """w ≡ value (bounded, not square integrable unless zero: Theorem 2's counterexample)."""
 
@@ -117,7 +122,7 @@ class ConstantDisturbance(Disturbance):
         return {"kind": self.kind, "value": self.value.tolist()}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StepDisturbance(Disturbance):
     """w = 0 before ``time``, ``value`` from ``time`` on."""
 
@@ -130,6 +135,9 @@ class StepDisturbance(Disturbance):
         object.__setattr__(self, "time", as_positive_float("time", time, allow_zero=True))
 
     def breakpoints(self) -> FloatArray:
+        return np.array([self.time])
+
+    def jumps(self) -> FloatArray:
         return np.array([self.time])
 
     def _values(self, t: FloatArray) -> FloatArray:
@@ -146,7 +154,7 @@ class StepDisturbance(Disturbance):
         return {"kind": self.kind, "value": self.value.tolist(), "time": self.time}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SineDisturbance(Disturbance):
     """w_j(t) = amplitude_j · sin(frequency · t + phase_j), frequency in rad/s."""
 
@@ -180,7 +188,7 @@ class SineDisturbance(Disturbance):
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SampledDisturbance(Disturbance):
     """Samples (times, values) joined by straight lines, held constant outside the range.
 
@@ -212,15 +220,15 @@ class SampledDisturbance(Disturbance):
         return self.times.copy()
 
     def _values(self, t: FloatArray) -> FloatArray:
-        return np.column_stack(
-            [np.interp(t, self.times, self.values[:, j]) for j in range(2)]
-        )
+        return np.column_stack([np.interp(t, self.times, self.values[:, j]) for j in range(2)])
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "n_samples": int(self.times.size)}
 
 
-def evaluate_disturbance(w: DisturbanceLike, t: ArrayLike, *, name: str = "disturbance") -> FloatArray:
+def evaluate_disturbance(
+    w: DisturbanceLike, t: ArrayLike, *, name: str = "disturbance"
+) -> FloatArray:
     """Evaluate ``w`` at times ``t`` (shape (T,)) and check the result has shape (T, 2).
 
     A callable that only accepts scalars is evaluated point by point. Raises
@@ -270,13 +278,14 @@ def disturbance_from_spec(spec: Mapping[str, Any], *, where: str = "disturbance"
     from .errors import ScenarioError
 
     kind = spec.get("kind", "paper")
-    if kind not in _SPECS:
+    if not isinstance(kind, str) or kind not in _SPECS:
         raise ScenarioError(f"`{where}.kind` must be one of {sorted(_SPECS)}, got {kind!r}")
     cls, allowed = _SPECS[kind]
     extra = sorted(set(spec) - {"kind", *allowed})
     if extra:
         raise ScenarioError(
-            f"`{where}` of kind {kind!r} does not take {extra}; it takes {list(allowed) or 'no keys'}"
+            f"`{where}` of kind {kind!r} does not take {extra}; "
+            f"it takes {list(allowed) or 'no keys'}"
         )
     kwargs = {k: spec[k] for k in allowed if k in spec}
     required = {"constant": ("value",), "step": ("value",), "sine": ("amplitude", "frequency")}

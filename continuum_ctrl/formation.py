@@ -35,7 +35,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LinearFormation:
     r"""A straight-segment formation :math:`\bar x(\theta) = A\,[1, \theta]^T`, eq. (8).
 
@@ -102,7 +102,7 @@ class CurveComponent:
         return self.offset + self.slope * np.asarray(theta, dtype=float)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FormationDesign:
     r"""The paper's design procedure for the diffusion protocol, step by step (§3, i–v).
 

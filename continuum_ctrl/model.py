@@ -33,7 +33,7 @@ __all__ = ["FormationNetwork", "ProportionalLeader"]
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ProportionalLeader:
     r"""The paper's leader law (9): :math:`u = -K x(1,t) + K\bar x(1) + \bar x'(1)`.
 
@@ -74,7 +74,7 @@ class ProportionalLeader:
         return {"law": "proportional (9)", "K": self.gain.tolist()}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FormationNetwork:
     r"""A continuum of mobile sensors with an anchor at θ = 0 and a leader at θ = 1.
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
@@ -31,6 +31,9 @@ from numpy.typing import NDArray
 from .discretize import Chain, ChainOperators
 from .errors import DenseSizeError, ParameterError
 from .model import FormationNetwork
+
+if TYPE_CHECKING:  # python-control imports matplotlib: load it only when a model is built
+    import control
 
 __all__ = [
     "DEFAULT_MAX_DENSE_BYTES",
@@ -49,11 +52,15 @@ OUTPUT_KINDS = ("leader_error", "z", "agents")
 """Output groups: leader error (2), weighted formation error z (2N), every agent's error (2N)."""
 
 
+_LABEL_PREFIX = {"leader_error": "leader_error", "z": "z", "agents": "agent_error"}
+"""Signal-name prefix of each output group."""
+
+
 def _labels(prefix: str, count: int) -> list[str]:
     return [f"{prefix}[{i}]" for i in range(count)]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SparseStateSpace:
     """A linear system ẋ = A x + B u, y = C x + D u kept sparse, with python-control names.
 
@@ -96,7 +103,9 @@ class SparseStateSpace:
     def _groups(self) -> list[str]:
         return sorted({lab.split("[")[0] for lab in self.output_labels})
 
-    def to_statespace(self, *, max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES) -> control.StateSpace:
+    def to_statespace(
+        self, *, max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES
+    ) -> control.StateSpace:
         """The same system as a dense python-control ``StateSpace`` with named signals.
 
         Raises
@@ -104,6 +113,8 @@ class SparseStateSpace:
         DenseSizeError
             If the dense matrices would need more than ``max_dense_bytes``.
         """
+        import control
+
         need = self.dense_bytes()
         if need > max_dense_bytes:
             raise DenseSizeError(
@@ -124,12 +135,16 @@ class SparseStateSpace:
         )
 
 
-def _output_matrices(ops: ChainOperators, outputs: Sequence[str]) -> tuple[sp.csr_matrix, list[str]]:
+def _output_matrices(
+    ops: ChainOperators, outputs: Sequence[str]
+) -> tuple[sp.csr_matrix, list[str]]:
     if isinstance(outputs, str):
         outputs = (outputs,)
     unknown = [o for o in outputs if o not in OUTPUT_KINDS]
     if unknown or not outputs:
-        raise ParameterError(f"`outputs` must be a non-empty subset of {OUTPUT_KINDS}, got {list(outputs)}")
+        raise ParameterError(
+            f"`outputs` must be a non-empty subset of {OUTPUT_KINDS}, got {list(outputs)}"
+        )
     if len(set(outputs)) != len(outputs):
         raise ParameterError(f"`outputs` lists a group twice: {list(outputs)}")
     blocks, labels = [], []
@@ -205,6 +220,8 @@ def closed_loop(
 
 def leader_law_system(network: FormationNetwork) -> control.StateSpace:
     """The static leader law (13) u = −K · leader_error as a python-control system."""
+    import control
+
     return control.ss(
         np.zeros((0, 0)),
         np.zeros((0, 2)),
@@ -228,12 +245,15 @@ def interconnected_closed_loop(
     The interconnection of a linear plant with a static gain is exact; the result agrees
     with :func:`closed_loop` to rounding (checked in the tests).
     """
+    import control
+
     outs = list(outputs)
     if "leader_error" not in outs:
         outs = ["leader_error", *outs]
     plant_sparse = open_loop(network, n_agents, outputs=outs)
     plant = plant_sparse.to_statespace(max_dense_bytes=max_dense_bytes)
-    wanted = [lab for lab in plant_sparse.output_labels if lab.split("[")[0] in outputs]
+    prefixes = {_LABEL_PREFIX[kind] for kind in outputs}
+    wanted = [lab for lab in plant_sparse.output_labels if lab.split("[")[0] in prefixes]
     sys = control.interconnect(
         [plant, leader_law_system(network)],
         inplist=["w[0]", "w[1]"],

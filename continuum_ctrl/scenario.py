@@ -41,9 +41,8 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -61,6 +60,9 @@ from .plant import (
     open_loop,
 )
 from .simulate import SimulationResult, gaussian_positions, simulate
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["PAPER_FORMATION", "InitialCondition", "Scenario"]
 
@@ -87,14 +89,15 @@ _INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation
 SCHEMES = ("chain",)
 
 
-def _suggest(key: str, options: list[str]) -> str:
-    close = difflib.get_close_matches(key, options, n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+def _suggest(key: object, options: list[str]) -> str:
+    lower = {o.lower(): o for o in options}
+    close = difflib.get_close_matches(str(key).lower(), list(lower), n=1)
+    return f" (did you mean {lower[close[0]]!r}?)" if close else ""
 
 
 def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
     for key in table:
-        if key not in allowed:
+        if not isinstance(key, str) or key not in allowed:
             raise ScenarioError(
                 f"unknown key `{where}{key}`{_suggest(key, sorted(allowed))}; "
                 f"valid keys: {sorted(allowed)}"
@@ -111,14 +114,18 @@ class InitialCondition:
     mean: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.kind not in _INITIAL_KINDS:
+        if not isinstance(self.kind, str) or self.kind not in _INITIAL_KINDS:
             raise ScenarioError(
                 f"`simulation.initial.kind` must be one of {sorted(_INITIAL_KINDS)}, "
                 f"got {self.kind!r}"
             )
         if self.seed is not None:
-            object.__setattr__(self, "seed", as_int("simulation.initial.seed", self.seed, minimum=0))
-        object.__setattr__(self, "std", as_positive_float("simulation.initial.std", self.std, allow_zero=True))
+            object.__setattr__(
+                self, "seed", as_int("simulation.initial.seed", self.seed, minimum=0)
+            )
+        object.__setattr__(
+            self, "std", as_positive_float("simulation.initial.std", self.std, allow_zero=True)
+        )
         if isinstance(self.mean, bool) or not isinstance(self.mean, (int, float)):
             raise ScenarioError(f"`simulation.initial.mean` must be a number, got {self.mean!r}")
         if not np.isfinite(self.mean):
@@ -137,7 +144,7 @@ class InitialCondition:
         return {"kind": self.kind}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Scenario:
     """A complete, validated experiment: network, leader, formation, disturbance, simulation.
 
@@ -198,6 +205,11 @@ class Scenario:
         """Build from a mapping with the TOML file's layout (all keys optional)."""
         if not isinstance(data, Mapping):
             raise ScenarioError(f"a scenario must be a table, got {type(data).__name__}")
+        if "name" in data:  # as written by to_dict()
+            if not isinstance(data["name"], str):
+                raise ScenarioError(f"`name` must be a string, got {data['name']!r}")
+            name = data["name"]
+            data = {k: v for k, v in data.items() if k != "name"}
         _check_keys(data, set(_SCHEMA), "")
         tables: dict[str, dict[str, Any]] = {}
         for section, defaults in _SCHEMA.items():
@@ -233,12 +245,14 @@ class Scenario:
         if not isinstance(init, Mapping):
             raise ScenarioError(f"`simulation.initial` must be a table, got {init!r}")
         kind = init.get("kind", "gaussian")
-        if kind not in _INITIAL_KINDS:
+        if not isinstance(kind, str) or kind not in _INITIAL_KINDS:
             raise ScenarioError(
                 f"`simulation.initial.kind` must be one of {sorted(_INITIAL_KINDS)}, got {kind!r}"
             )
         _check_keys(init, {"kind", *_INITIAL_KINDS[kind]}, "simulation.initial.")
-        initial = InitialCondition(**{"kind": kind, **{k: v for k, v in init.items() if k != "kind"}})
+        initial = InitialCondition(
+            **{"kind": kind, **{k: v for k, v in init.items() if k != "kind"}}
+        )
         for key in ("n_agents",):
             if isinstance(net[key], bool) or not isinstance(net[key], int):
                 raise ScenarioError(f"`network.n_agents` must be an integer, got {net[key]!r}")
@@ -276,7 +290,11 @@ class Scenario:
         except UnicodeDecodeError as exc:
             raise ScenarioError(f"{p}: not UTF-8 text ({exc.reason})") from exc
         except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{p}: TOML syntax error: {exc}") from exc
+            message = str(exc)
+            if "line" not in message:
+                last = raw.decode("utf-8").count("\n") + 1
+                message += f" (line {last}, end of file)"
+            raise ScenarioError(f"{p}: TOML syntax error: {message}") from exc
         try:
             return cls.from_dict(data, name=p.stem)
         except ScenarioError as exc:
@@ -296,7 +314,9 @@ class Scenario:
         """Output times linspace(0, t_final, samples)."""
         return np.linspace(0.0, self.t_final, self.samples)
 
-    def sparse_plant(self, *, outputs: tuple[str, ...] = ("leader_error", "z")) -> SparseStateSpace:
+    def sparse_plant(
+        self, *, outputs: tuple[str, ...] = ("leader_error", "z")
+    ) -> SparseStateSpace:
         """The open-loop chain (inputs u, w) in sparse form, any N."""
         return open_loop(self.network, self.chain, outputs=outputs)
 
@@ -347,12 +367,23 @@ class Scenario:
         time = kwargs.pop("time", self.time)
         return simulate(self.network, self.chain, time, **kwargs)
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
+
     def to_dict(self) -> dict[str, Any]:
         """The scenario as a TOML-layout mapping (JSON-ready)."""
         net = self.network
         return {
             "name": self.name,
-            "network": {"n_agents": self.n_agents, "D": net.diffusion.tolist(), "scheme": self.scheme},
+            "network": {
+                "n_agents": self.n_agents,
+                "D": net.diffusion.tolist(),
+                "scheme": self.scheme,
+            },
             "anchor": {"position": net.anchor.tolist()},
             "leader": {"K": net.gain.tolist()},
             "formation": net.formation.to_dict(),

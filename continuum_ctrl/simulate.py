@@ -2,7 +2,10 @@ r"""Time responses of the N-agent chain under the leader law (9).
 
 The chain is integrated in the error coordinates :math:`y = x - \bar x` of (10)–(13),
 
-.. math:: \dot y = (A - B K C_{\mathrm{leader}})\,y + B\,w(t) + E\,(p_{\mathrm{anchor}} - \bar x(0)),
+.. math::
+
+    \dot y = (A - B K C_{\mathrm{leader}})\,y + B\,w(t)
+              + E\,(p_{\mathrm{anchor}} - \bar x(0)),
 
 and positions are returned as :math:`x_i = \bar x(\theta_i) + y_i`. Two methods
 (``method=``, a name or an integrator class, as in ``scipy.integrate.solve_ivp``):
@@ -21,13 +24,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_float_array, as_positive_float
+from ._validate import as_float_array, as_int, as_positive_float
 from .discretize import Chain, ChainOperators
 from .disturbances import (
     Disturbance,
@@ -39,6 +41,9 @@ from .errors import ParameterError
 from .integrators import METHODS, IntegrationStats, LinearIntegrator
 from .model import FormationNetwork
 
+if TYPE_CHECKING:
+    import control
+
 __all__ = [
     "EXACT_MAX_STATES",
     "MAX_RESULT_BYTES",
@@ -49,8 +54,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-EXACT_MAX_STATES = 1000
-"""``method="auto"`` uses matrix exponentials up to this many states (N = 500 agents)."""
+EXACT_MAX_STATES = 400
+"""``method="auto"`` uses matrix exponentials up to this many states (N = 200 agents);
+beyond it Radau is faster (measured in benchmarks/bench_simulate.py)."""
 
 MAX_RESULT_BYTES = 4 * 2**30
 """Largest positions array (T × N × 2 floats) a simulation will allocate by default."""
@@ -64,13 +70,15 @@ def gaussian_positions(
     Returns an array of shape (N, 2) from ``numpy.random.default_rng(seed)``.
     """
     chain = Chain(n_agents)
+    if seed is not None:
+        seed = as_int("seed", seed, minimum=0)
     std = as_positive_float("std", std, allow_zero=True)
     mean_f = float(as_float_array("mean", mean))
     rng = np.random.default_rng(seed)
     return mean_f + std * rng.standard_normal((chain.n_agents, 2))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """A simulated swarm: time, every agent's position, the leader error and the L2 error.
 
@@ -115,6 +123,8 @@ class SimulationResult:
 
     def to_time_response(self) -> control.TimeResponseData:
         """The leader error and L2 error as a python-control ``TimeResponseData`` (inputs w)."""
+        import control
+
         outputs = np.vstack([self.leader_error.T, self.formation_error[None, :]])
         return control.TimeResponseData(
             self.time,
@@ -150,7 +160,9 @@ class SimulationResult:
 def _check_time(time: ArrayLike) -> FloatArray:
     t = as_float_array("time", time)
     if t.ndim != 1 or t.size < 2:
-        raise ParameterError(f"`time` must be a 1-D array of at least 2 times, got shape {t.shape}")
+        raise ParameterError(
+            f"`time` must be a 1-D array of at least 2 times, got shape {t.shape}"
+        )
     if np.any(np.diff(t) <= 0):
         k = int(np.nonzero(np.diff(t) <= 0)[0][0])
         raise ParameterError(
@@ -242,6 +254,7 @@ def simulate(
             raise ParameterError(f"`disturbance` samples: {exc}") from exc
     w_out = evaluate_disturbance(w, t)  # validates shape and finiteness once, up front
     breakpoints = w.breakpoints() if isinstance(w, Disturbance) else np.empty(0)
+    jumps = w.jumps() if isinstance(w, Disturbance) else np.empty(0)
 
     ops = ChainOperators(chain, network.diffusion)
     target = network.formation.position(chain.theta)
@@ -274,7 +287,9 @@ def simulate(
         leader[k] = err[-1]
         l2[k] = np.sqrt(np.dot(wts, np.einsum("ij,ij->i", err, err)))
 
-    stats = integrator.integrate(y0, t, inputs, breakpoints=breakpoints, record=record)
+    stats = integrator.integrate(
+        y0, t, inputs, breakpoints=breakpoints, jumps=jumps, record=record
+    )
     return SimulationResult(
         time=t,
         theta=np.array(chain.theta),

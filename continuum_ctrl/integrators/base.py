@@ -69,12 +69,14 @@ class LinearIntegrator:
         inputs: InputFunction,
         *,
         breakpoints: FloatArray | None = None,
+        jumps: FloatArray | None = None,
         record: Callable[[int, FloatArray], None],
     ) -> IntegrationStats:
         """March from ``time[0]`` to ``time[-1]``; call ``record(k, y)`` at each ``time[k]``.
 
         ``breakpoints`` are times where v is not smooth (steps, sample instants): every
-        integrator lands on them exactly.
+        integrator lands on them exactly. ``jumps`` (a subset) are discontinuities, where a
+        stiff transient starts again like at ``time[0]``.
         """
         time = np.asarray(time, dtype=float)
         grid = time
@@ -94,8 +96,8 @@ class LinearIntegrator:
         # intervals that start a stiff transient: the initial time and every breakpoint
         restart = np.zeros(grid.size, dtype=bool)
         restart[0] = True
-        if breakpoints is not None and breakpoints.size:
-            restart[np.isin(grid, breakpoints)] = True
+        if jumps is not None and jumps.size:
+            restart[np.isin(grid, jumps)] = True
         return self._run(np.asarray(y0, dtype=float), grid, inputs, record_grid, restart)
 
     def _run(

@@ -1,8 +1,8 @@
 r"""Exact integration for small chains: matrix exponentials with a polynomial input.
 
 On each interval :math:`[t_k, t_k + \Delta]` the input is the degree-p polynomial
-interpolating v at the (interior) Chebyshev points, :math:`v(t_k + \sigma\Delta) = \sum_j c_j \sigma^j`;
-for that input the step
+interpolating v at the (interior) Chebyshev points,
+:math:`v(t_k + \sigma\Delta) = \sum_j c_j \sigma^j`; for that input the step
 
 .. math::
 
@@ -19,11 +19,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from math import factorial
+from typing import Any
 
 import numpy as np
 import scipy.linalg as la
 from numpy.typing import NDArray
 
+from .._validate import as_int
 from .base import InputFunction, IntegrationStats, LinearIntegrator
 
 __all__ = ["ExactIntegrator"]
@@ -42,9 +44,11 @@ class ExactIntegrator(LinearIntegrator):
 
     name = "exact"
 
-    def __init__(self, A, G, *, rtol: float, atol: float, degree: int = 5) -> None:  # type: ignore[no-untyped-def]
+    def __init__(
+        self, A: Any, G: FloatArray, *, rtol: float, atol: float, degree: int = 5
+    ) -> None:
         super().__init__(A, G, rtol=rtol, atol=atol)
-        self.degree = int(degree)
+        self.degree = as_int("degree", degree, minimum=0)
         p = self.degree
         # Chebyshev points of the first kind: interior, so a jump at a breakpoint is never
         # sampled from the wrong side

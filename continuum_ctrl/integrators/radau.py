@@ -15,12 +15,14 @@ estimate and the step-size controller follow the same source.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._linalg import ShiftedSolverFactory
+from .._validate import as_int, as_positive_float
 from ..errors import SimulationError
-from ._shifted import ShiftedSolverFactory
 from .base import InputFunction, IntegrationStats, LinearIntegrator
 
 __all__ = ["RadauIntegrator"]
@@ -90,27 +92,25 @@ class RadauIntegrator(LinearIntegrator):
 
     name = "radau"
 
-    def __init__(  # type: ignore[no-untyped-def]
+    def __init__(
         self,
-        A,
-        G,
+        A: Any,
+        G: FloatArray,
         *,
         rtol: float,
         atol: float,
         max_steps: int = 100_000,
-        first_step=None,
+        first_step: float | None = None,
         transient_steps: int | None = None,
     ) -> None:
         super().__init__(A, G, rtol=rtol, atol=atol)
-        self.max_steps = int(max_steps)
-        self.first_step = first_step
+        self.max_steps = as_int("max_steps", max_steps, minimum=1)
+        self.first_step = (
+            None if first_step is None else as_positive_float("first_step", first_step)
+        )
         if transient_steps is None:
             transient_steps = _transient_steps_for(rtol)
-        self.transient_steps = int(transient_steps)
-        if self.transient_steps < 1:
-            from ..errors import ParameterError
-
-            raise ParameterError(f"`transient_steps` must be >= 1, got {transient_steps}")
+        self.transient_steps = as_int("transient_steps", transient_steps, minimum=1)
         self._factory = ShiftedSolverFactory(self.A)
         # work in the factory's (narrow-band) order; un-permute only when recording
         perm = self._factory.perm
@@ -123,7 +123,7 @@ class RadauIntegrator(LinearIntegrator):
 
     def _solvers(self, h: float, stats: IntegrationStats) -> tuple[Callable, Callable]:
         if h not in self._lu:
-            if len(self._lu) >= 4:
+            if len(self._lu) >= 2:  # each entry holds a real and a complex factorisation
                 self._lu.pop(next(iter(self._lu)))
             self._lu[h] = (
                 self._factory.factor(MU_REAL / h),
@@ -244,4 +244,4 @@ class RadauIntegrator(LinearIntegrator):
             multiplier = 1.0
         else:
             multiplier = h / h_old * (err_old / err) ** 0.25
-        return min(1.0, multiplier) * err ** -0.25
+        return min(1.0, multiplier) * err**-0.25

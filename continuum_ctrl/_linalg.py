@@ -17,7 +17,7 @@ from scipy.linalg import lapack
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import splu
 
-from ..errors import SimulationError
+from .errors import SimulationError
 
 __all__ = ["ShiftedSolverFactory"]
 
@@ -55,8 +55,11 @@ class ShiftedSolverFactory:
         self.n, self.kl, self.ku = n, kl, ku
         self.perm = perm
         self.matrix = a
-        self.kind = "tridiagonal" if kl <= 1 and ku <= 1 else (
-            "banded" if max(kl, ku) <= MAX_BAND else "sparse")
+        self.kind = (
+            "tridiagonal"
+            if kl <= 1 and ku <= 1
+            else ("banded" if max(kl, ku) <= MAX_BAND else "sparse")
+        )
         if self.kind == "tridiagonal":
             self._lower = a.diagonal(-1).copy()
             self._main = a.diagonal(0).copy()
@@ -76,13 +79,16 @@ class ShiftedSolverFactory:
             return self._factor_tridiagonal(shift, dtype)
         if self.kind == "banded":
             return self._factor_banded(shift, dtype)
-        m = (sp.identity(self.n, dtype=dtype, format="csc") * shift - self.matrix.astype(dtype))
+        m = sp.identity(self.n, dtype=dtype, format="csc") * shift - self.matrix.astype(dtype)
         lu_sp = splu(m.tocsc())
         return lambda b: lu_sp.solve(np.asarray(b, dtype=dtype))
 
     def _factor_tridiagonal(self, shift: complex | float, dtype: type) -> Solve:
-        trf, trs = (lapack.zgttrf, lapack.zgttrs) if dtype is np.complex128 else (
-            lapack.dgttrf, lapack.dgttrs)
+        trf, trs = (
+            (lapack.zgttrf, lapack.zgttrs)
+            if dtype is np.complex128
+            else (lapack.dgttrf, lapack.dgttrs)
+        )
         dl = (-self._lower).astype(dtype)
         d = (shift - self._main).astype(dtype)
         du = (-self._upper).astype(dtype)
@@ -103,8 +109,11 @@ class ShiftedSolverFactory:
         ab = np.zeros((2 * kl + ku + 1, self.n), dtype=dtype)
         ab[self._rows, self._cols] = -self._data
         ab[kl + ku] += shift
-        trf, trs = (lapack.zgbtrf, lapack.zgbtrs) if dtype is np.complex128 else (
-            lapack.dgbtrf, lapack.dgbtrs)
+        trf, trs = (
+            (lapack.zgbtrf, lapack.zgbtrs)
+            if dtype is np.complex128
+            else (lapack.dgbtrf, lapack.dgbtrs)
+        )
         lu, piv, info = trf(ab, kl, ku, overwrite_ab=True)
         if info != 0:
             raise SimulationError(f"banded LU of (cI − A) failed (LAPACK info={info})")

@@ -1,0 +1,265 @@
+"""The ``continuum-ctrl`` command line.
+
+Subcommands are rows of :data:`COMMANDS`: each has a function that adds its arguments to
+an :class:`argparse.ArgumentParser` and a function that runs it and returns the exit
+status. Later subcommands (``certify``, ``bode``, ``sweep``) are new rows.
+
+The CLI is the only part of the package that prints. Exit status: 0 on success, 2 on bad
+input (an unreadable or malformed scenario, a bad option value, an output directory that
+cannot be written), reported as one line ``continuum-ctrl: error: <message>`` on stderr;
+``--debug`` shows the traceback instead. Warnings (e.g. :class:`FormationWarning` when the
+anchor and the formation disagree) are printed as one ``continuum-ctrl: warning: ...`` line.
+
+Examples
+--------
+.. code-block:: console
+
+    $ continuum-ctrl simulate examples/paper.toml --out out/paper
+    $ continuum-ctrl simulate examples/paper.toml --out out/big --agents 2000 --method radau
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import sys
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+from . import __version__
+from .errors import ContinuumCtrlError, ParameterError
+
+__all__ = ["COMMANDS", "PROG", "Command", "build_parser", "main"]
+
+PROG = "continuum-ctrl"
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: its name, one-line help, usage examples, arguments and runner.
+
+    Parameters
+    ----------
+    name : str
+        The word typed after ``continuum-ctrl``.
+    help : str
+        One line for ``continuum-ctrl --help``.
+    examples : tuple of str
+        Command lines shown in the epilogs of both help screens.
+    configure : callable
+        ``configure(parser)`` adds the subcommand's arguments.
+    run : callable
+        ``run(args) -> int`` does the work and returns the exit status.
+    """
+
+    name: str
+    help: str
+    examples: tuple[str, ...]
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+# -- simulate --------------------------------------------------------------------------
+def _configure_simulate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    parser.add_argument(
+        "--out", type=Path, required=True, metavar="DIR",
+        help="directory for the figures and summary.json (created if missing)",
+    )
+    parser.add_argument(
+        "--agents", type=int, metavar="N", help="override network.n_agents of the scenario"
+    )
+    parser.add_argument(
+        "--method", choices=("auto", "exact", "radau"),
+        help="override simulation.method of the scenario",
+    )
+    parser.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from .plotting import paper_figures
+    from .scenario import Scenario
+
+    scenario = Scenario.from_toml(args.scenario)
+    for option, name, value in (("--agents", "n_agents", args.agents),
+                                ("--method", "method", args.method)):
+        if value is not None:
+            try:
+                scenario = scenario.with_changes(**{name: value})
+            except ParameterError as exc:
+                raise ParameterError(f"{option}: {exc}") from exc
+    out = _output_dir(args.out)
+    result = scenario.simulate()
+    files = paper_figures(result, out)
+    summary_path = out / "summary.json"
+    summary = {
+        "continuum_ctrl_version": __version__,
+        "scenario_file": str(args.scenario),
+        "scenario": scenario.to_dict(),
+        "result": result.to_dict(),
+        "files": [p.name for p in files],
+    }
+    summary_path.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    files.append(summary_path)
+    if not args.quiet:
+        e0, e1 = result.formation_error[0], result.formation_error[-1]
+        ratio = f" (x{e1 / e0:.3g})" if e0 > 0 else ""
+        print(f"{scenario.name}: N = {result.n_agents} agents, method {result.stats.method}, "
+              f"t in [{result.time[0]:g}, {result.time[-1]:g}]")
+        print(f"  formation error |y|: {e0:.4g} at t = {result.time[0]:g} -> "
+              f"{e1:.4g} at t = {result.time[-1]:g}{ratio}")
+        print(f"  wrote {len(files)} files to {out}: {', '.join(p.name for p in files)}")
+    return EXIT_OK
+
+
+def _output_dir(path: Path) -> Path:
+    """Create ``path`` (with parents) and check it is a writable directory."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError as exc:
+        raise ParameterError(f"--out {path}: exists and is not a directory") from exc
+    except OSError as exc:
+        raise ParameterError(
+            f"--out {path}: cannot create directory ({exc.strerror or exc})"
+        ) from exc
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ParameterError(f"--out {path}: directory is not writable")
+    return path
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command(
+        name="simulate",
+        help="simulate a scenario and write the paper's figures and summary.json",
+        examples=(
+            "continuum-ctrl simulate examples/paper.toml --out out/paper",
+            "continuum-ctrl simulate examples/paper.toml --out out/big --agents 2000 "
+            "--method radau",
+        ),
+        configure=_configure_simulate,
+        run=_run_simulate,
+    ),
+)
+"""The subcommands, in the order ``--help`` lists them."""
+
+
+# -- parser and entry point ------------------------------------------------------------
+def _epilog(commands: Sequence[Command]) -> str:
+    lines = ["examples:"]
+    lines += [f"  {example}" for command in commands for example in command.examples]
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser: global options and one subparser per row of :data:`COMMANDS`."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Formation control of large sensor swarms as a boundary-controlled "
+        "heat equation (Qian & Cui, Axioms 2023).",
+        epilog=_epilog(COMMANDS),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the full traceback when something fails"
+    )
+    # ``--debug`` is also accepted after the subcommand; SUPPRESS keeps the subparser from
+    # resetting a ``--debug`` given before it.
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS,
+        help="show the full traceback when something fails",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for command in COMMANDS:
+        sub = subparsers.add_parser(
+            command.name,
+            help=command.help,
+            description=command.help[:1].upper() + command.help[1:] + ".",
+            epilog=_epilog([command]),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+            parents=[common],
+        )
+        command.configure(sub)
+        sub.set_defaults(run=command.run)
+    return parser
+
+
+@contextlib.contextmanager
+def _one_line_warnings(stream: TextIO) -> Iterator[None]:
+    """Show each warning as one ``continuum-ctrl: warning: ...`` line on ``stream``."""
+
+    def show(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
+        print(f"{PROG}: warning: {message}", file=stream)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
+
+
+def _error(message: str) -> int:
+    print(f"{PROG}: error: {' '.join(message.split())}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (the console script exits with it).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0 on success (also for ``--help`` and ``--version``), 2 on bad input, 130 when
+        interrupted.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors
+        code = exc.code
+        return code if isinstance(code, int) else (EXIT_OK if code is None else EXIT_BAD_INPUT)
+    debug = bool(getattr(args, "debug", False))
+    try:
+        if debug:
+            return int(args.run(args))
+        with _one_line_warnings(sys.stderr):
+            return int(args.run(args))
+    except (ContinuumCtrlError, OSError) as exc:
+        if debug:
+            raise
+        return _error(_describe(exc))
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _describe(exc: BaseException) -> str:
+    """One-line message: an OSError as 'strerror: filename', anything else as str()."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.strerror}: {exc.filename}" if exc.filename else exc.strerror
+    return str(exc) or type(exc).__name__
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

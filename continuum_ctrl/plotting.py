@@ -1,0 +1,339 @@
+r"""Figures of simulated swarms: spatio-temporal surfaces, 2-D paths and error decay.
+
+The functions reproduce the paper's figures (Qian & Cui 2023, §5): Figures 1 and 3 show
+each coordinate :math:`x_j(\theta, t)` as a surface over time and agent index, Figures 2
+and 4 the agents' paths in the plane. Each function takes an optional ``ax`` and returns
+the Axes it drew on; without one it makes a new :class:`matplotlib.figure.Figure` (never
+through ``pyplot``, so library code leaves no global figure state and works on any
+backend, Agg included). :func:`paper_figures` writes the whole set to PNG files.
+
+Large swarms are subsampled for drawing only (the data are not changed): surfaces use at
+most :data:`MAX_SURFACE_GRID` points per direction, and at most :data:`MAX_DRAWN_AGENTS`
+paths are drawn, always including the first agent and the leader.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from .errors import ParameterError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from mpl_toolkits.mplot3d.axes3d import Axes3D
+
+    from .simulate import SimulationResult
+
+__all__ = [
+    "MAX_DRAWN_AGENTS",
+    "MAX_SURFACE_GRID",
+    "TRAJECTORY_LINES_MAX_AGENTS",
+    "paper_figures",
+    "plot_errors",
+    "plot_paths",
+    "plot_spatiotemporal",
+]
+
+IntArray = NDArray[np.intp]
+
+MAX_SURFACE_GRID = 200
+"""Largest number of agent indices (anchor included) and of times drawn on a surface."""
+
+MAX_DRAWN_AGENTS = 40
+"""Largest number of agents whose paths :func:`plot_paths` draws."""
+
+TRAJECTORY_LINES_MAX_AGENTS = 50
+""":func:`plot_spatiotemporal` draws every agent's trajectory on the surface up to this N."""
+
+_MAX_LINE_POINTS = 2000
+_COORDINATES = {0: 0, 1: 1, "x1": 0, "x2": 1}
+_SUBSCRIPTS = ("₁", "₂")
+
+
+def _subsample(n: int, m: int) -> IntArray:
+    """At most ``m`` evenly spread indices of ``range(n)``, always the first and the last."""
+    if n <= m:
+        return np.arange(n)
+    return np.unique(np.round(np.linspace(0, n - 1, m)).astype(np.intp))
+
+
+def _coordinate(coordinate: int | str) -> int:
+    if isinstance(coordinate, bool) or coordinate not in _COORDINATES:
+        raise ParameterError(
+            f"`coordinate` must be 0 or 1 (or 'x1', 'x2'), got {coordinate!r}"
+        )
+    return _COORDINATES[coordinate]
+
+
+def _check_result(result: Any) -> SimulationResult:
+    from .simulate import SimulationResult
+
+    if not isinstance(result, SimulationResult):
+        raise ParameterError(
+            f"`result` must be a SimulationResult, got {type(result).__name__}"
+        )
+    return result
+
+
+def _gain_label(result: SimulationResult) -> str:
+    """``N = 10, K = diag(5, 8)`` (a full matrix is written out when K is not diagonal)."""
+    k = result.network.gain
+    if np.count_nonzero(k - np.diag(np.diag(k))) == 0:
+        gain = "diag({:g}, {:g})".format(*np.diag(k))
+    else:
+        gain = "[[{:g}, {:g}], [{:g}, {:g}]]".format(*k.ravel())
+    return f"N = {result.n_agents}, K = {gain}"
+
+
+def _new_axes(projection: str | None = None, **kwargs: Any) -> Any:
+    figsize = (7.0, 5.2) if projection == "3d" else (6.4, 4.8)
+    fig = Figure(figsize=figsize, layout=None if projection == "3d" else "constrained")
+    if projection == "3d":
+        fig.subplots_adjust(left=0.0, right=0.95, bottom=0.02, top=0.98)
+    return fig.add_subplot(projection=projection, **kwargs)
+
+
+def plot_spatiotemporal(
+    result: SimulationResult, coordinate: int | str, ax: Axes3D | None = None
+) -> Axes3D:
+    r"""Surface of one coordinate :math:`x_j(\theta, t)` over time and agent index (Fig. 1, 3).
+
+    The surface spans θ ∈ [0, 1] with the anchor's (constant) position at θ = 0 and the
+    agents θ_i = i/N. Up to :data:`TRAJECTORY_LINES_MAX_AGENTS` agents, each agent's
+    trajectory :math:`t \mapsto x_j(\theta_i, t)` is drawn as a line on the surface; the
+    leader's (θ = 1, red) is always drawn. Larger swarms and long time grids are
+    subsampled to at most :data:`MAX_SURFACE_GRID` points per direction.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated swarm (:func:`continuum_ctrl.simulate`).
+    coordinate : {0, 1, "x1", "x2"}
+        Which plane coordinate to draw: 0 (or ``"x1"``) for x₁, 1 (or ``"x2"``) for x₂.
+    ax : mpl_toolkits.mplot3d.axes3d.Axes3D, optional
+        Axes with ``projection="3d"`` to draw on; default a new Figure.
+
+    Returns
+    -------
+    mpl_toolkits.mplot3d.axes3d.Axes3D
+        The Axes drawn on (its figure is ``ax.figure``).
+
+    Raises
+    ------
+    ParameterError
+        If ``coordinate`` is not one of the above or ``ax`` is not a 3-D Axes.
+    """
+    res = _check_result(result)
+    j = _coordinate(coordinate)
+    if ax is None:
+        ax = _new_axes("3d", computed_zorder=False)
+        ax.view_init(elev=28, azim=-58)
+    elif not hasattr(ax, "plot_surface"):
+        raise ParameterError(
+            f"`ax` must be a 3-D Axes (projection='3d'), got {type(ax).__name__}"
+        )
+    theta = np.concatenate([[0.0], res.theta])  # column 0 is the anchor
+
+    def values(rows: IntArray, columns: IntArray) -> NDArray[np.float64]:
+        """x_j at times ``rows`` and θ-columns ``columns``, copying only what is drawn."""
+        agents = np.maximum(columns - 1, 0)
+        out = res.positions[:, :, j][np.ix_(rows, agents)]  # a view, then a small copy
+        out[:, columns == 0] = res.anchor[j]
+        return out
+
+    it = _subsample(res.time.size, MAX_SURFACE_GRID)
+    ik = _subsample(theta.size, MAX_SURFACE_GRID)
+    tt, th = np.meshgrid(res.time[it], theta[ik], indexing="ij")
+    zz = values(it, ik)
+    ax.plot_surface(
+        tt,
+        th,
+        zz,
+        rcount=tt.shape[0],
+        ccount=tt.shape[1],
+        cmap="viridis",
+        linewidth=0,
+        antialiased=False,
+        alpha=0.75,
+        zorder=1,
+    )
+    lines = _subsample(res.time.size, _MAX_LINE_POINTS)
+    t_line = res.time[lines]
+    if res.n_agents <= TRAJECTORY_LINES_MAX_AGENTS:
+        drawn = np.arange(theta.size)
+    else:
+        drawn = np.array([theta.size - 1])
+    line_values = values(lines, drawn)
+    for col, i in enumerate(drawn):
+        leader = i == theta.size - 1
+        ax.plot(
+            t_line,
+            np.full(t_line.size, theta[i]),
+            line_values[:, col],
+            color="tab:red" if leader else "k",
+            linewidth=1.2 if leader else 0.7,
+            zorder=3 if leader else 2,
+            label="leader θ = 1" if leader else ("agents" if i == 1 else None),
+        )
+    ax.legend(loc="upper right", fontsize="small")
+    sub = _SUBSCRIPTS[j]
+    ax.set_xlabel("time t")
+    ax.set_ylabel("agent index θ")
+    ax.set_zlabel(f"x{sub}")
+    ax.set_ylim(0.0, 1.0)
+    ax.set_title(f"x{sub}(θ, t), {_gain_label(res)}")
+    return ax
+
+
+def plot_paths(result: SimulationResult, ax: Axes | None = None) -> Axes:
+    r"""Every agent's path in the x₁–x₂ plane with the target formation (Fig. 2, 4).
+
+    Draws the paths :math:`t \mapsto x(\theta_i, t)` (at most :data:`MAX_DRAWN_AGENTS`,
+    evenly spread in θ, the leader always among them), a circle where each starts and a
+    square where it ends, the target segment :math:`\bar x(\theta)`, θ ∈ [0, 1], and the
+    anchor (a star). When the anchor does not sit at :math:`\bar x(0)`, the line the swarm
+    settles on instead (:meth:`FormationNetwork.settled_formation`) is drawn dotted.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated swarm.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on; default a new Figure.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    res = _check_result(result)
+    if ax is None:
+        ax = _new_axes()
+    agents = _subsample(res.n_agents, MAX_DRAWN_AGENTS)
+    times = _subsample(res.time.size, _MAX_LINE_POINTS)
+    pos = res.positions[np.ix_(times, agents)]
+    colours = matplotlib.colormaps["viridis"]
+    for col, i in enumerate(agents):
+        ax.plot(pos[:, col, 0], pos[:, col, 1], color=colours(0.9 * res.theta[i]),
+                linewidth=0.9, alpha=0.85)
+    ax.plot(pos[0, :, 0], pos[0, :, 1], "o", color="tab:blue", markersize=4, label="start")
+    ax.plot(pos[-1, :, 0], pos[-1, :, 1], "s", color="tab:orange", markersize=4, label="end")
+    formation = res.network.formation
+    target = np.vstack([formation.offset, res.target])
+    ax.plot(target[:, 0], target[:, 1], "--", color="k", linewidth=1.5,
+            label="target x̄(θ)")
+    if res.network.anchor_mismatch:
+        try:
+            settled = res.network.settled_formation().position(np.linspace(0.0, 1.0, 2))
+            ax.plot(settled[:, 0], settled[:, 1], ":", color="tab:red", linewidth=1.5,
+                    label="settled line")
+        except ParameterError:
+            pass
+    ax.plot(*res.anchor, "*", color="tab:red", markersize=13, markeredgecolor="k",
+            label="anchor θ = 0", zorder=5)
+    drawn = "" if agents.size == res.n_agents else f" ({agents.size} of {res.n_agents} drawn)"
+    ax.set_xlabel("x₁")
+    ax.set_ylabel("x₂")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(f"agent paths, {_gain_label(res)}{drawn}")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_errors(result: SimulationResult, ax: Axes | None = None) -> Axes:
+    r"""Formation error ‖y(t)‖ and leader error :math:`|x_N(t) - \bar x(1)|` on a log axis.
+
+    ‖y(t)‖ is ``result.formation_error``, the discrete :math:`L^2(0, 1)` norm of
+    :math:`x - \bar x` (the square root of twice the paper's V). Exact zeros are not drawn
+    (the axis is logarithmic).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated swarm.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on; default a new Figure.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    res = _check_result(result)
+    if ax is None:
+        ax = _new_axes()
+    times = _subsample(res.time.size, 20 * _MAX_LINE_POINTS)
+    t = res.time[times]
+    leader = np.linalg.norm(res.leader_error[times], axis=1)
+    formation = res.formation_error[times]
+    ax.plot(t, np.where(formation > 0, formation, np.nan), label="formation error ‖y(t)‖")
+    ax.plot(t, np.where(leader > 0, leader, np.nan), label="leader error |x_N(t) − x̄(1)|")
+    ax.set_yscale("log")
+    ax.set_xlabel("time t")
+    ax.set_ylabel("error")
+    ax.set_title(f"error decay, {_gain_label(res)}")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
+def paper_figures(
+    result: SimulationResult,
+    out_dir: str | Path,
+    *,
+    prefix: str = "",
+    dpi: float = 110,
+) -> list[Path]:
+    """Write the paper's figure set for one simulation as PNG files.
+
+    Files, in this order: ``{prefix}spatiotemporal_x1.png`` and
+    ``{prefix}spatiotemporal_x2.png`` (Figures 1/3), ``{prefix}paths.png`` (Figures 2/4)
+    and ``{prefix}errors.png`` (error decay). Each figure is a fresh
+    :class:`matplotlib.figure.Figure`, released after saving; nothing of the caller's is
+    touched.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated swarm.
+    out_dir : str or pathlib.Path
+        Directory to write into; created (with parents) if missing.
+    prefix : str, optional
+        Prepended to every file name.
+    dpi : float, optional
+        Resolution of the PNG files.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    OSError
+        If the directory cannot be created or a file cannot be written.
+    """
+    res = _check_result(result)
+    if not isinstance(prefix, str) or any(sep in prefix for sep in ("/", "\\")):
+        raise ParameterError(f"`prefix` must be a file-name prefix without '/', got {prefix!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    drawings: tuple[tuple[str, Callable[[], Any]], ...] = (
+        ("spatiotemporal_x1", lambda: plot_spatiotemporal(res, 0)),
+        ("spatiotemporal_x2", lambda: plot_spatiotemporal(res, 1)),
+        ("paths", lambda: plot_paths(res)),
+        ("errors", lambda: plot_errors(res)),
+    )
+    written: list[Path] = []
+    for name, draw in drawings:
+        fig: Figure = draw().figure
+        path = out / f"{prefix}{name}.png"
+        fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.15)
+        written.append(path)
+    return written

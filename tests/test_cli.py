@@ -1,0 +1,202 @@
+"""The ``continuum-ctrl`` command line (continuum_ctrl.cli).
+
+In-process runs of :func:`continuum_ctrl.cli.main` check exit codes, files and output;
+one subprocess run of the installed console script checks the real process exit status.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import continuum_ctrl as cc
+from continuum_ctrl import cli
+from continuum_ctrl.errors import ScenarioError
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+FIGURES = ("spatiotemporal_x1.png", "spatiotemporal_x2.png", "paths.png", "errors.png")
+
+
+def _write(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _one_error_line(err: str) -> str:
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("continuum-ctrl: error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_simulate_writes_figures_and_summary(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "new" / "out"
+    rc = cli.main(["simulate", str(EXAMPLES / "paper.toml"), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert rc == 0
+    assert captured.err == ""
+    for name in (*FIGURES, "summary.json"):
+        assert (out / name).stat().st_size > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == cc.Scenario().to_dict()
+    result = summary["result"]
+    assert result["n_agents"] == 10
+    assert result["formation_error_final"] < result["formation_error_initial"]
+    assert summary["files"] == list(FIGURES)
+    assert "N = 10" in captured.out
+    assert f"{result['formation_error_initial']:.4g}" in captured.out
+    assert str(out) in captured.out
+
+
+def test_simulate_overrides_and_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--agents`` and ``--method`` replace the scenario's values; ``--quiet`` prints nothing."""
+    rc = cli.main(["simulate", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path),
+                   "--agents", "20", "--method", "radau", "--quiet"])
+    captured = capsys.readouterr()
+    assert rc == 0
+    assert captured.out == captured.err == ""
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scenario"]["network"]["n_agents"] == 20
+    assert summary["scenario"]["simulation"]["method"] == "radau"
+    assert summary["result"]["integration"]["method"] == "radau"
+
+
+def test_anchor_mismatch_is_one_warning_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """FormationWarning becomes one ``continuum-ctrl: warning:`` line, not a warning dump."""
+    path = _write(tmp_path, "[formation]\ncoefficients = [[1.0, 1.0], [0.0, 0.5]]\n"
+                            "[simulation]\nsamples = 11\nt_final = 1.0\n")
+    rc = cli.main(["simulate", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    captured = capsys.readouterr()
+    assert rc == 0
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("continuum-ctrl: warning: the anchor sits at")
+    assert "FormationWarning" not in captured.err
+
+
+_BAD_SCENARIOS = {
+    "toml-syntax": ("[network]\nn_agents = = 3\n", "line 2"),
+    "unknown-key": ("[network]\nn_agent = 10\n", "did you mean 'n_agents'"),
+    "bad-D": ("[network]\nD = [-1.0, 0.015]\n", "`network.D` must be positive definite"),
+    "bad-kind": ('[disturbance]\nkind = "wind"\n', "`disturbance.kind`"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_BAD_SCENARIOS))
+def test_bad_scenario_is_one_line_exit_2(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text, expected = _BAD_SCENARIOS[case]
+    path = _write(tmp_path, text)
+    rc = cli.main(["simulate", str(path), "--out", str(tmp_path / "out")])
+    captured = capsys.readouterr()
+    assert rc == 2
+    assert captured.out == ""
+    line = _one_error_line(captured.err)
+    assert expected in line
+    assert str(path) in line
+    assert not (tmp_path / "out").exists()  # nothing was written
+
+
+def test_missing_scenario_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    missing = tmp_path / "nope.toml"
+    assert cli.main(["simulate", str(missing), "--out", str(tmp_path / "out")]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "not found" in line and str(missing) in line
+
+
+@pytest.mark.parametrize("where", ["under-a-file", "is-a-file"])
+def test_unwritable_out_dir(
+    where: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An --out path under (or equal to) a regular file is bad input, reported before work."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    out = blocker / "out" if where == "under-a-file" else blocker
+    rc = cli.main(["simulate", str(EXAMPLES / "paper.toml"), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert rc == 2
+    line = _one_error_line(captured.err)
+    assert "--out" in line and str(out) in line
+    assert captured.out == ""
+
+
+def test_bad_agents_override(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = cli.main(["simulate", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path),
+                   "--agents", "1"])
+    assert rc == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "--agents" in line and ">= 2" in line
+
+
+def test_debug_reraises(tmp_path: Path) -> None:
+    path = _write(tmp_path, "[network]\nn_agent = 10\n")
+    with pytest.raises(ScenarioError, match="n_agent"):
+        cli.main(["simulate", str(path), "--out", str(tmp_path / "out"), "--debug"])
+    with pytest.raises(ScenarioError, match="n_agent"):
+        cli.main(["--debug", "simulate", str(path), "--out", str(tmp_path / "out")])
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"continuum-ctrl {cc.__version__}"
+
+
+def test_help_lists_every_command_with_an_example(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "examples:" in out
+    for command in cli.COMMANDS:
+        assert command.name in out
+        assert command.examples
+        for example in command.examples:
+            assert example in out
+        assert cli.main([command.name, "--help"]) == 0
+        sub = capsys.readouterr().out
+        assert all(example in sub for example in command.examples)
+
+
+def test_simulate_help_shows_options(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["simulate", "--help"]) == 0
+    out = capsys.readouterr().out
+    for option in ("--out", "--agents", "--method", "--quiet", "--debug"):
+        assert option in out
+
+
+@pytest.mark.parametrize("argv", [[], ["simulate"], ["frobnicate"],
+                                  ["simulate", "x.toml", "--out", "o", "--agents", "ten"]])
+def test_usage_errors_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """argparse's own errors (missing or malformed arguments) also exit with status 2."""
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "Traceback" not in err
+
+
+def _console_script() -> str | None:
+    beside = Path(sys.executable).with_name("continuum-ctrl")
+    return str(beside) if beside.exists() else shutil.which("continuum-ctrl")
+
+
+def test_console_script_exit_status(tmp_path: Path) -> None:
+    """The installed ``continuum-ctrl`` script exits with 2 and one stderr line."""
+    script = _console_script()
+    if script is None:
+        pytest.skip("the continuum-ctrl console script is not installed")
+    proc = subprocess.run(
+        [script, "simulate", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    assert "not found" in _one_error_line(proc.stderr)

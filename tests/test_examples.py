@@ -1,0 +1,86 @@
+"""The examples/ directory: scenario files load, and the paper-figures script runs.
+
+``examples/paper.toml`` must be the default scenario written out key by key, and
+``examples/paper_no_leader.toml`` the paper's second run (K = 0, x̄ ≡ 0, Corollary 1).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import tomllib
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+import continuum_ctrl as cc
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+TOML_FILES = sorted(EXAMPLES.glob("*.toml"))
+
+
+def _load_script(name: str) -> ModuleType:
+    path = EXAMPLES / name
+    spec = importlib.util.spec_from_file_location(f"examples_{path.stem}", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_there_are_examples() -> None:
+    names = {p.name for p in TOML_FILES}
+    assert {"paper.toml", "paper_no_leader.toml"} <= names
+
+
+@pytest.mark.parametrize("path", TOML_FILES, ids=lambda p: p.name)
+def test_every_scenario_file_loads(path: Path) -> None:
+    scenario = cc.Scenario.from_toml(path)
+    assert scenario.name == path.stem
+
+
+def _keys(table: dict[str, object]) -> dict[str, object]:
+    return {k: _keys(v) if isinstance(v, dict) else None for k, v in table.items()}
+
+
+def test_paper_toml_is_the_default_scenario_written_out() -> None:
+    """Every key of the scenario layout is present, and the values equal ``Scenario()``."""
+    path = EXAMPLES / "paper.toml"
+    with path.open("rb") as fh:
+        raw = tomllib.load(fh)
+    default = cc.Scenario().to_dict()
+    default.pop("name")
+    assert _keys(raw) == _keys(default)
+    assert cc.Scenario.from_toml(path).to_dict() == cc.Scenario().to_dict()
+
+
+def test_no_leader_toml_has_no_leader_control() -> None:
+    """K = 0 and x̄ ≡ 0, so law (9) gives u = −K x(1) + K x̄(1) + x̄'(1) = 0."""
+    scenario = cc.Scenario.from_toml(EXAMPLES / "paper_no_leader.toml")
+    np.testing.assert_array_equal(scenario.network.gain, 0.0)
+    np.testing.assert_array_equal(scenario.network.formation.coefficients, 0.0)
+    np.testing.assert_array_equal(scenario.network.leader.control(np.ones((3, 2))), 0.0)
+    rest = scenario.to_dict()
+    paper = cc.Scenario().to_dict()
+    for section in ("network", "anchor", "disturbance", "simulation"):
+        assert rest[section] == paper[section]
+
+
+def test_paper_figures_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``examples/paper_figures.py --out DIR`` writes both runs' figures and a summary."""
+    module = _load_script("paper_figures.py")
+    assert module.main(["--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    written = sorted(p.name for p in tmp_path.iterdir())
+    expected = sorted(
+        f"{prefix}{name}.png"
+        for _, prefix, _ in module.RUNS
+        for name in ("spatiotemporal_x1", "spatiotemporal_x2", "paths", "errors")
+    )
+    assert written == expected
+    for _, _, description in module.RUNS:
+        assert description in out
+    assert out.count("at t = 0") == 2 and out.count("at t = 40") == 2
