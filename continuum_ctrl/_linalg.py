@@ -55,11 +55,12 @@ class ShiftedSolverFactory:
         self.n, self.kl, self.ku = n, kl, ku
         self.perm = perm
         self.matrix = a
-        self.kind = (
-            "tridiagonal"
-            if kl <= 1 and ku <= 1
-            else ("banded" if max(kl, ku) <= MAX_BAND else "sparse")
-        )
+        if kl <= 1 and ku <= 1 and n >= 3:  # LAPACK's gttrf needs n >= 3
+            self.kind = "tridiagonal"
+        elif max(kl, ku) <= MAX_BAND:
+            self.kind = "banded"
+        else:
+            self.kind = "sparse"
         if self.kind == "tridiagonal":
             self._lower = a.diagonal(-1).copy()
             self._main = a.diagonal(0).copy()
