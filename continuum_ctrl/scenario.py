@@ -367,6 +367,17 @@ class Scenario:
         time = kwargs.pop("time", self.time)
         return simulate(self.network, self.chain, time, **kwargs)
 
+    def certify(self, **options: Any) -> Any:
+        """Certificates of the closed-loop chain and the paper's claims checked.
+
+        Returns a :class:`continuum_ctrl.analysis.certificate.Certificate`; keywords go to
+        :func:`continuum_ctrl.analysis.certificate.certify` (``structure``, ``solver``,
+        ``simulate``).
+        """
+        from .analysis.certificate import certify
+
+        return certify(self, **options)
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):
             return NotImplemented

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .._linalg import ShiftedSolverFactory
@@ -50,6 +51,9 @@ TI = np.array(
 )
 TI_REAL = TI[0]
 TI_COMPLEX = TI[1] + 1j * TI[2]
+TI_REAL_SUM = float(TI_REAL.sum())
+TI_COMPLEX_SUM = complex(TI_COMPLEX.sum())
+ET = E @ T  # E·Z = ET · W
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 SAFETY = 0.9
@@ -118,7 +122,7 @@ class RadauIntegrator(LinearIntegrator):
         self._inv = np.empty_like(perm)
         self._inv[perm] = np.arange(perm.size)
         self.A = self._factory.matrix
-        self.G = self.G[perm]
+        self.G = sp.csr_matrix(self.G[perm])  # only the boundary rows are non-zero
         self._lu: dict[float, tuple[Callable, Callable]] = {}
 
     def _solvers(self, h: float, stats: IntegrationStats) -> tuple[Callable, Callable]:
@@ -132,26 +136,26 @@ class RadauIntegrator(LinearIntegrator):
             stats.n_factorizations += 1
         return self._lu[h]
 
-    def _rhs_stages(self, ts: FloatArray, y: FloatArray, inputs: InputFunction) -> FloatArray:
-        """A y + G v(t_i) at the stage times ts, shape (len(ts), n)."""
-        v = np.asarray(inputs(ts), dtype=float)  # (k, m)
-        return (self.A @ y)[None, :] + v @ self.G.T
-
     def _stage_solve(
         self, t: float, y: FloatArray, h: float, inputs: InputFunction, stats: IntegrationStats
     ) -> tuple[FloatArray, FloatArray, Callable]:
-        """One Radau step of size h: return (y_new, Z, real solver)."""
+        """One Radau step of size h: return (y_new, (E·Z)/h for the error estimate, solver).
+
+        The stage right-hand sides share A·y (F_i = A y + G v(t_i)), so only the
+        combinations the transformed system needs are formed: Σ_i TI[r, i] F_i.
+        """
         solve_real, solve_complex = self._solvers(h, stats)
         ts = t + h * C
         ts[-1] = np.nextafter(t + h, t)  # left limit: inputs may jump at a breakpoint
-        F = self._rhs_stages(ts, y, inputs)  # (3, n): stage right-hand sides at Z = 0
+        v = np.asarray(inputs(ts), dtype=float)  # (3, m)
+        ay = self.A @ y
         # linear problem, exact Jacobian: one Newton step solves the collocation system
-        w_real = solve_real(TI_REAL @ F)
-        w_complex = solve_complex(TI_COMPLEX @ F)
-        Z = np.outer(T[:, 0], w_real)
-        Z += np.outer(T[:, 1], w_complex.real)
-        Z += np.outer(T[:, 2], w_complex.imag)
-        return y + Z[-1], Z, solve_real
+        w_real = solve_real(TI_REAL_SUM * ay + self.G @ (TI_REAL @ v))
+        w_complex = solve_complex(TI_COMPLEX_SUM * ay + self.G @ (TI_COMPLEX @ v))
+        # Z = T W; y_new = y + Z[2] and E·Z need only these combinations of W
+        y_new = y + T[2, 0] * w_real + T[2, 1] * w_complex.real
+        ze = (ET[0] * w_real + ET[1] * w_complex.real + ET[2] * w_complex.imag) / h
+        return y_new, ze, solve_real
 
     def _rhs(self, t: float, y: FloatArray, inputs: InputFunction) -> FloatArray:
         return self.A @ y + self.G @ np.asarray(inputs(np.array([t])), dtype=float)[0]
@@ -199,8 +203,7 @@ class RadauIntegrator(LinearIntegrator):
                 self._check_budget(stats, t)
                 if t + h == t:
                     raise SimulationError(f"radau: step size underflow at t={t:.6g}")
-                y_new, Z, solve_real = self._stage_solve(t, y, h, inputs, stats)
-                ZE = (E @ Z) / h
+                y_new, ZE, solve_real = self._stage_solve(t, y, h, inputs, stats)
                 err = solve_real(f + ZE)
                 scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
                 err_norm = _rms(err / scale)

@@ -1,0 +1,501 @@
+"""Assemble the certificate of a scenario: spectrum, gains, LMIs, the paper's claims.
+
+:func:`certify` runs every analysis on the scenario's N-agent chain and returns a
+:class:`Certificate` whose :meth:`~Certificate.to_dict` is the JSON of DESIGN.md §6. Two
+readings are kept apart everywhere: what is *certified for the chain of N agents* (the real
+swarm: verified eigen/LMI evidence) and what is *a statement about the PDE* (the N → ∞
+limit: analytic values and convergence in N, never called "verified").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..discretize import ChainOperators
+from ..errors import ParameterError
+from .gains import CHANNELS, GainResult, frequency_response, hinf_norm
+from .lmi import (
+    LMICertificate,
+    bounded_real_certificate,
+    decay_rate_certificate,
+    lyapunov_certificate,
+)
+from .paper import (
+    Claim,
+    PaperCondition,
+    TightCondition,
+    dissipation_inequality,
+    functional_gain_bound,
+    paper_condition,
+    paper_gain_bounds,
+    square_integral,
+    tight_condition,
+)
+from .spectrum import SpectrumResult, closed_loop_spectrum
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+    from ..simulate import SimulationResult
+
+__all__ = ["DENSE_LMI_MAX_AGENTS", "LMI_MAX_AGENTS", "Certificate", "certify"]
+
+DENSE_LMI_MAX_AGENTS = 12
+"""``structure="auto"`` uses a dense P up to this many agents, block-diagonal beyond."""
+
+LMI_MAX_AGENTS = 500
+"""LMIs (solved and verified densely) are skipped, with the reason stated, beyond this N."""
+
+DENSE_CHECK_MAX_AGENTS = 1000
+"""Solver-free dense checks (natural functional, (15), functional gain bounds) up to this N."""
+
+
+@dataclass(frozen=True, eq=False)
+class StabilityCertificate:
+    """What is proved about stability, for which N, by which method."""
+
+    status: str
+    method: str
+    margin: float | None
+    reason: str
+    n_agents: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "method": self.method,
+            "margin": self.margin,
+            "reason": self.reason,
+            "scope": f"chain of N = {self.n_agents} agents",
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """Everything :func:`certify` found; ``to_dict()`` is the certificate JSON."""
+
+    scenario: Scenario
+    spectrum: SpectrumResult
+    paper: PaperCondition
+    tight: TightCondition
+    stability: StabilityCertificate
+    gains: dict[str, GainResult]
+    bounds: dict[str, LMICertificate | None]
+    lmis: list[LMICertificate]
+    paper_bounds: dict[str, Any]
+    theorems: list[Claim]
+    verdict: str
+    simulation: SimulationResult | None = field(default=None, repr=False)
+
+    @property
+    def certified_stable(self) -> bool:
+        return self.stability.status == "verified"
+
+    @property
+    def exit_status(self) -> int:
+        """CLI exit status: 0 when stability is certified, 3 otherwise."""
+        return 0 if self.certified_stable else 3
+
+    def to_dict(self) -> dict[str, Any]:
+        n = self.scenario.n_agents
+        gains: dict[str, Any] = {}
+        for ch, g in self.gains.items():
+            cert = self.bounds.get(ch)
+            verified = cert is not None and cert.verified
+            if g.status == "unbounded":
+                status = "unbounded"
+            elif verified:
+                status = "verified"
+            else:
+                status = "inconclusive"
+            gains[ch] = {
+                "hinf": g.to_dict()["hinf"],
+                "peak_frequency": g.peak_frequency,
+                "upper_bound": cert.value if verified and cert is not None else None,
+                "status": status,
+                "analytic": g.analytic,
+                "reason": None if cert is None else cert.reason,
+                "scope": f"chain of N = {n} agents (analytic: PDE limit)",
+            }
+        spec = self.spectrum.to_dict()
+        return {
+            "continuum_ctrl_certificate": 1,
+            "verdict": self.verdict,
+            "scenario": self.scenario.to_dict(),
+            "discretisation": {
+                "scheme": self.scenario.scheme,
+                "n_agents": n,
+                "n_states": 2 * n,
+            },
+            "paper_condition": self.paper.to_dict(),
+            "tight_condition": self.tight.to_dict(),
+            "spectrum": {
+                "decay_rate": spec["decay_rate"],
+                "analytic_decay_rate": spec["analytic_decay_rate"],
+                "slowest": spec["slowest"],
+                "analytic_slowest": spec["analytic_slowest"],
+                "stable": spec["stable"],
+                "method": spec["method"],
+            },
+            "stability_certificate": self.stability.to_dict(),
+            "gains": gains,
+            "lmi": [c.to_dict() for c in self.lmis],
+            "paper_bounds": self.paper_bounds,
+            "theorems": [c.to_dict() for c in self.theorems],
+        }
+
+
+def _structure(structure: str, n_agents: int) -> str:
+    if structure == "auto":
+        return "dense" if n_agents <= DENSE_LMI_MAX_AGENTS else "block-diagonal"
+    if structure not in ("dense", "block-diagonal"):
+        raise ParameterError(
+            f"`structure` must be 'auto', 'dense' or 'block-diagonal', got {structure!r}"
+        )
+    return structure
+
+
+def _skipped(
+    kind: str, channel: str | None, structure: str, n: int, why: str, status: str = "inconclusive"
+) -> LMICertificate:
+    return LMICertificate(
+        kind, channel, structure, status, why, None, None, None, "CLARABEL", None, 0.0, n
+    )
+
+
+def certify(
+    scenario: Scenario,
+    *,
+    structure: str = "auto",
+    solver: str = "CLARABEL",
+    simulate: bool = True,
+) -> Certificate:
+    """Certify the scenario's closed-loop chain and cross-check the paper's claims.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    structure : {"auto", "dense", "block-diagonal"}
+        The LMI variable P: dense for small N, one 2 × 2 block per agent otherwise.
+    solver : str
+        cvxpy solver name (default Clarabel).
+    simulate : bool
+        Simulate the scenario to check Theorems 1–2 along a trajectory.
+    """
+    net, n = scenario.network, scenario.n_agents
+    struct = _structure(structure, n)
+    spectrum = closed_loop_spectrum(net, n)
+    pc = paper_condition(net)
+    tc = tight_condition(net, n) if n <= DENSE_CHECK_MAX_AGENTS else tight_condition(net, 2)
+    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=spectrum.decay_rate) for ch in CHANNELS}
+
+    lmis: list[LMICertificate] = []
+    bounds: dict[str, LMICertificate | None] = {}
+    if not spectrum.stable:
+        lam = spectrum.eigenvalues[0]
+        why = (
+            f"the closed loop has the eigenvalue {lam.real:.6g}"
+            f"{'' if abs(lam.imag) < 1e-12 else f' + {lam.imag:.3g}i'} with Re ≥ 0, so no "
+            "P ≻ 0 with AᵀP + PA ≺ 0 exists (dense eigenvalue computation)"
+        )
+        lyap = _skipped("lyapunov", None, struct, n, why, "failed")
+        lmis.append(lyap)
+        for ch in CHANNELS:
+            cert = _skipped("bounded_real", ch, struct, n, why, "failed")
+            lmis.append(cert)
+            bounds[ch] = cert
+    elif n > LMI_MAX_AGENTS:
+        why = f"LMIs are solved and verified densely up to N = {LMI_MAX_AGENTS}; N = {n}"
+        lyap = _skipped("lyapunov", None, struct, n, why)
+        lmis.append(lyap)
+        bounds = dict.fromkeys(CHANNELS)
+    else:
+        lyap = lyapunov_certificate(net, n, structure=struct, solver=solver)
+        lmis.append(lyap)
+        target = spectrum.decay_rate * (1.0 - 1e-3)
+        lmis.append(decay_rate_certificate(net, n, target=target, structure=struct, solver=solver))
+        for ch in CHANNELS:
+            cert = bounded_real_certificate(net, n, channel=ch, structure=struct, solver=solver)
+            if (
+                cert.verified
+                and cert.value is not None
+                and cert.value < gains[ch].hinf * (1 - 1e-9)
+            ):
+                cert = LMICertificate(  # a verified bound below a computed gain: contradiction
+                    cert.kind,
+                    cert.channel,
+                    cert.structure,
+                    "inconclusive",
+                    f"verified γ = {cert.value:.10g} is below the computed gain "
+                    f"{gains[ch].hinf:.10g}: not reported as a bound",
+                    None,
+                    cert.solver_value,
+                    cert.margin,
+                    cert.solver,
+                    cert.solver_status,
+                    cert.solve_seconds,
+                    n,
+                )
+            lmis.append(cert)
+            bounds[ch] = cert
+
+    stability = _stability(spectrum, lyap, tc, n)
+    pbounds = _paper_bounds(scenario, gains, bounds)
+    sim = scenario.simulate() if simulate else None
+    theorems = _claims(scenario, spectrum, pc, tc, sim, n)
+    verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
+    return Certificate(
+        scenario, spectrum, pc, tc, stability, gains, bounds, lmis, pbounds, theorems, verdict, sim
+    )
+
+
+def _stability(
+    spec: SpectrumResult, lyap: LMICertificate, tc: TightCondition, n: int
+) -> StabilityCertificate:
+    if not spec.stable:
+        return StabilityCertificate("failed", "spectrum", None, lyap.reason, n)
+    if lyap.verified:
+        return StabilityCertificate(
+            "verified",
+            f"Lyapunov LMI ({lyap.structure} P, cvxpy + {lyap.solver}), re-verified "
+            "by eigenvalues with a rounding margin",
+            lyap.margin,
+            lyap.reason,
+            n,
+        )
+    if tc.chain_verified and tc.n_agents == n:
+        return StabilityCertificate(
+            "verified",
+            "natural functional P = D⁻¹ ⊗ W (no solver), verified by eigenvalues "
+            "with a rounding margin",
+            tc.chain_margin,
+            f"the LMI gave: {lyap.reason}; the natural functional proves stability",
+            n,
+        )
+    return StabilityCertificate("inconclusive", "none", None, lyap.reason, n)
+
+
+def _paper_bounds(
+    scenario: Scenario, gains: dict[str, GainResult], bounds: dict[str, LMICertificate | None]
+) -> dict[str, Any]:
+    net, n = scenario.network, scenario.n_agents
+    out = paper_gain_bounds(net)
+    small = n <= DENSE_CHECK_MAX_AGENTS and gains[CHANNELS[0]].status == "finite"
+    for ch in CHANNELS:
+        cert = bounds.get(ch)
+        out[ch] = {
+            "paper_formula_bound": out["l2_gain_bound"]
+            if ch == "w->leader_error"
+            else out["formation_l2_gain_bound"],
+            "paper_V_bound": functional_gain_bound(net, n, channel=ch, weighting="paper")
+            if small
+            else None,
+            "D_inverse_V_bound": functional_gain_bound(net, n, channel=ch, weighting="D-inverse")
+            if small
+            else None,
+            "lmi_optimal_bound": cert.value if cert is not None and cert.verified else None,
+            "hinf": gains[ch].to_dict()["hinf"],
+            "analytic": gains[ch].analytic,
+        }
+    out["note"] = (
+        "paper_formula_bound: the hand bound from (15) and Lemma 1 (PDE); "
+        "paper_V_bound / D_inverse_V_bound: the best γ that c·(I ⊗ W) / "
+        "c·(D⁻¹ ⊗ W) proves on the chain (verified, no solver); lmi_optimal_bound: "
+        "the verified bounded-real LMI; hinf: frequency sweep on the chain"
+    )
+    return out
+
+
+def _claims(
+    scenario: Scenario,
+    spec: SpectrumResult,
+    pc: PaperCondition,
+    tc: TightCondition,
+    sim: SimulationResult | None,
+    n: int,
+) -> list[Claim]:
+    net = scenario.network
+    w = scenario.disturbance
+    claims: list[Claim] = []
+    cond = f"σ2 = {pc.sigma2:.4g} {'<' if pc.holds else '≥'} σ1 = {pc.sigma1:.4g}"
+
+    if n <= DENSE_CHECK_MAX_AGENTS:
+        ok, lam = dissipation_inequality(net, n)
+        claims.append(
+            Claim(
+                "(15): V̇ ≤ (σ2 − σ1)|y(1)|² − σ3∫|y_θ|² + ¼|w|² with V = ½∫|y|²",
+                bool(ok),
+                f"as a matrix inequality on the chain (N = {n}): largest eigenvalue {lam:.3g} "
+                f"({'≤ 0 up to rounding' if ok else '> 0'})",
+            )
+        )
+
+    # stability and the condition
+    if spec.stable and not pc.holds:
+        claims.append(
+            Claim(
+                "σ2 < σ1 is needed for the stability results (Theorems 1–3)",
+                False,
+                f"{cond}, yet the chain is exponentially stable "
+                f"(decay rate {spec.decay_rate:.6g}); "
+                f"the tight condition λmin(K + Kᵀ) = {tc.lambda_min_K_sym:.4g} > −2 "
+                f"{'holds' if tc.holds else 'does not hold'}",
+            )
+        )
+
+    if sim is not None:
+        claims.append(_theorem1(sim, w, pc, cond))
+    claims.append(_theorem2(scenario, spec, pc, cond, sim))
+    claims.append(
+        Claim(
+            "Theorem 3: with w = 0, y(θ, t) → 0 (assumes σ2 < σ1)",
+            spec.stable,
+            f"{cond}; the chain's slowest eigenvalue has real part {-spec.decay_rate:.6g}, so "
+            f"{'every solution decays' if spec.stable else 'solutions do not all decay'}",
+        )
+    )
+    claims.append(_corollary1(scenario))
+    return claims
+
+
+def _theorem1(sim: SimulationResult, w: Any, pc: PaperCondition, cond: str) -> Claim:
+    e2 = sim.formation_error**2
+    w2 = square_integral(w, sim.time)
+    rhs = e2[0] + 0.5 * w2
+    ratio = float(np.max(e2 / np.maximum(rhs, 1e-300)))
+    ok = bool(np.all(e2 <= rhs * (1 + 1e-9) + 1e-15))
+    return Claim(
+        "Theorem 1: ∫|y(t)|²dθ ≤ ∫|y₀|²dθ + ½∫₀ᵗ|w|² (assumes σ2 < σ1)",
+        ok,
+        f"{cond}; along the simulated trajectory (N = {sim.n_agents}, t ≤ {sim.time[-1]:g}) "
+        f"the largest ratio of the left to the right side is {ratio:.4g}",
+    )
+
+
+def _theorem2(
+    scenario: Scenario,
+    spec: SpectrumResult,
+    pc: PaperCondition,
+    cond: str,
+    sim: SimulationResult | None,
+) -> Claim:
+    claim = "Theorem 2: for bounded w, ∫|y|²dθ → 0 (assumes σ2 < σ1)"
+    net = scenario.network
+    w = scenario.disturbance
+    final = "" if sim is None else f"; simulated ‖y(T)‖ = {sim.formation_error[-1]:.4g}"
+    if not spec.stable:
+        return Claim(claim, False, f"{cond}; the closed loop is unstable{final}")
+    limit = w.limit()
+    if limit is not None:
+        steady = np.linalg.solve(np.eye(2) + net.gain, limit)
+        if not np.any(limit):
+            return Claim(
+                claim, True, f"{cond}; w(t) → 0 and the loop is stable, so the error decays{final}"
+            )
+        ops = ChainOperators(scenario.n_agents, net.diffusion)
+        chain_offset = float(
+            np.sqrt(np.dot(ops.chain.weights, ops.chain.theta**2)) * np.linalg.norm(steady)
+        )
+        pde_offset = float(np.linalg.norm(steady) / np.sqrt(3.0))
+        return Claim(
+            claim,
+            False,
+            f"Theorem 2 does not hold for this disturbance: w → {limit.tolist()} (bounded, not "
+            f"decaying) and the error does not converge to zero: it settles on "
+            f"y = θ(I + K)⁻¹w̄ = θ·{np.round(steady, 6).tolist()}, ‖y‖ → {chain_offset:.6g} "
+            f"(chain, N = {scenario.n_agents}; PDE: {pde_offset:.6g}){final}",
+        )
+    kind = w.to_dict().get("kind")
+    if kind == "sine":
+        freq = float(w.frequency)  # type: ignore[attr-defined]
+        phasor = w.amplitude * np.exp(1j * w.phase)  # type: ignore[attr-defined]
+        frd = frequency_response(
+            net, scenario.n_agents, [freq], channel="w->formation_error", reduce=True
+        )
+        h = np.asarray(frd.frdata)[:, :, 0]
+        rms = float(np.linalg.norm(h @ phasor) / np.sqrt(2.0))
+        holds = rms == 0.0
+        return Claim(
+            claim,
+            holds,
+            f"Theorem 2 does not hold for this disturbance: a sine at "
+            f"{freq:g} rad/s keeps the error oscillating with RMS ‖y‖ ≈ {rms:.4g} "
+            f"(frequency response of the chain){final}"
+            if not holds
+            else final,
+        )
+    return Claim(claim, None, f"{cond}; w has no known limit: not decided{final}")
+
+
+def _corollary1(scenario: Scenario) -> Claim:
+    from ..model import FormationNetwork
+
+    net0 = FormationNetwork(scenario.network.diffusion, np.zeros((2, 2)))
+    n = scenario.n_agents
+    spec0 = closed_loop_spectrum(net0, n)
+    pc0 = paper_condition(net0)
+    dmin = float(np.linalg.eigvalsh(net0.diffusion)[0])
+    return Claim(
+        "Corollary 1: with no leader control (K = 0) the swarm reaches consensus, under σ2 < σ1",
+        False,
+        f"for K = 0, σ1 = {pc0.sigma1:.3g} ≤ σ2 = {pc0.sigma2:.4g}, so the hypothesis can never "
+        f"hold; yet the chain with K = 0 is exponentially stable with decay rate "
+        f"{spec0.decay_rate:.6g} (N = {n}; PDE limit d_min π²/4 = {dmin * np.pi**2 / 4:.6g} for "
+        f"the Neumann leader, d_min π² = {dmin * np.pi**2:.6g} if the leader is held at 0 as "
+        f"in the corollary's Dirichlet reading)",
+    )
+
+
+def _verdict(
+    scenario: Scenario,
+    spec: SpectrumResult,
+    pc: PaperCondition,
+    tc: TightCondition,
+    stab: StabilityCertificate,
+    gains: dict[str, GainResult],
+    bounds: dict[str, LMICertificate | None],
+    theorems: list[Claim],
+) -> str:
+    n = scenario.n_agents
+    parts: list[str] = []
+    if stab.status == "verified":
+        parts.append(
+            f"Certified for the chain of N = {n} agents: the closed loop is "
+            f"exponentially stable ({stab.method})."
+        )
+    elif stab.status == "failed":
+        parts.append(
+            f"Not stable: the closed-loop chain of N = {n} agents is unstable "
+            f"(decay rate {spec.decay_rate:.6g} < 0); nothing is certified."
+        )
+    else:
+        parts.append(f"Stability of the chain of N = {n} agents is not certified: {stab.reason}")
+    for ch in CHANNELS:
+        cert = bounds.get(ch)
+        if cert is not None and cert.verified and cert.value is not None:
+            parts.append(
+                f"L2 gain {ch} ≤ {cert.value:.6g} (verified; H∞ on the chain "
+                f"{gains[ch].hinf:.6g})."
+            )
+    if not pc.holds and stab.status == "verified":
+        parts.append(
+            f"The paper's condition does not hold (σ2 = {pc.sigma2:.4g} ≥ σ1 = {pc.sigma1:.4g}), "
+            f"but the system is certified stable by {stab.method.split(',')[0]}."
+        )
+    if spec.analytic_decay_rate is not None:
+        parts.append(
+            f"Continuum limit (a PDE statement, not certified): decay rate "
+            f"{spec.analytic_decay_rate:.6g}; analytic gains "
+            + ", ".join(
+                f"{ch} = {gains[ch].analytic:.6g}"
+                for ch in CHANNELS
+                if gains[ch].analytic is not None
+            )
+            + "."
+        )
+    for c in theorems:
+        if c.claim.startswith("Theorem 2") and c.holds is False and "does not hold" in c.evidence:
+            parts.append(c.evidence.split("; simulated")[0] + ".")
+    return " ".join(parts)

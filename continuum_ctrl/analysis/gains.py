@@ -1,0 +1,224 @@
+r"""Frequency responses and H∞ norms of the closed-loop channels.
+
+Channels of the closed loop (input w = (w[0], w[1])):
+
+``"w->leader_error"``
+    :math:`H(s) = C_{\mathrm{leader}} (sI - A_{cl})^{-1} B`, 2 × 2.
+``"w->formation_error"``
+    :math:`H(s) = (I \otimes W^{1/2}) (sI - A_{cl})^{-1} B`, 2N × 2; its largest singular
+    value is the gain from w to the discrete L2[0, 1] norm of the error.
+
+Each frequency costs one banded complex factorisation and two solves, O(N). The H∞ norm
+is located by a logarithmic sweep that spans the chain's time scales (and ω = 0), then
+refined by bounded scalar optimisation around the best sample. Every evaluated
+:math:`\sigma_{\max}(H(j\omega))` is a lower bound of the H∞ norm; the reported value is the
+largest one found, and certified upper bounds come from the LMIs (:mod:`.lmi`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize_scalar
+
+from .._linalg import ShiftedSolverFactory
+from ..discretize import Chain, ChainOperators
+from ..errors import ParameterError
+from ..model import FormationNetwork
+from .robin import robin_hinf_l2, robin_hinf_leader
+
+if TYPE_CHECKING:
+    import control
+
+__all__ = [
+    "CHANNELS",
+    "ChannelOperator",
+    "GainResult",
+    "channel_operator",
+    "frequency_response",
+    "hinf_norm",
+]
+
+CHANNELS = ("w->leader_error", "w->formation_error")
+
+
+@dataclass(frozen=True)
+class ChannelOperator:
+    """(A, B, C) of one closed-loop channel, sparse A and C."""
+
+    name: str
+    A: Any
+    B: NDArray[np.float64]
+    C: Any
+    output_labels: tuple[str, ...]
+    n_agents: int
+
+
+def channel_operator(
+    network: FormationNetwork, n_agents: int | Chain, channel: str
+) -> ChannelOperator:
+    """The closed-loop (A, B, C) of ``channel`` (one of :data:`CHANNELS`)."""
+    if channel not in CHANNELS:
+        raise ParameterError(f"`channel` must be one of {list(CHANNELS)}, got {channel!r}")
+    ops = ChainOperators(n_agents, network.diffusion)
+    a = ops.closed_loop_A(network.gain)
+    if channel == "w->leader_error":
+        c = ops.C_leader
+        labels: tuple[str, ...] = ("leader_error[0]", "leader_error[1]")
+    else:
+        c = ops.C_z
+        labels = tuple(f"z[{i}]" for i in range(ops.n_states))
+    return ChannelOperator(channel, a, np.array(ops.B), c, labels, ops.chain.n_agents)
+
+
+class _Evaluator:
+    """σ_max(H(jω)) and H(jω) with one shifted factorisation per frequency."""
+
+    def __init__(self, op: ChannelOperator) -> None:
+        self.op = op
+        self.factory = ShiftedSolverFactory(op.A)
+        perm = self.factory.perm
+        self.B = op.B[perm]
+        self.C = op.C.tocsc()[:, perm]
+        self.count = 0
+
+    def response(self, omega: float) -> NDArray[np.complex128]:
+        solve = self.factory.factor(complex(0.0, omega) if omega != 0.0 else 0.0)
+        x = np.column_stack([solve(self.B[:, j]) for j in range(self.B.shape[1])])
+        self.count += 1
+        return np.asarray(self.C @ x, dtype=complex)
+
+    def sigma_max(self, omega: float) -> float:
+        h = self.response(omega)
+        return float(np.linalg.svd(h, compute_uv=False)[0])
+
+
+def frequency_response(
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    omega: ArrayLike,
+    *,
+    channel: str = "w->leader_error",
+    reduce: bool | None = None,
+) -> control.FrequencyResponseData:
+    """The channel's frequency response as a python-control ``FrequencyResponseData``.
+
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies in rad/s (≥ 0).
+    channel : str
+        One of :data:`CHANNELS`.
+    reduce : bool, optional
+        For the 2N-output formation-error channel, return the 2 × 2 factor R of
+        H(jω) = Q R instead (same singular values, so the same gains; phases are not those
+        of individual outputs). Default: reduce when 2N > 64.
+    """
+    import control
+
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    if w.ndim != 1 or np.any(~np.isfinite(w)) or np.any(w < 0):
+        raise ParameterError("`omega` must be a 1-D array of finite frequencies >= 0")
+    op = channel_operator(network, n_agents, channel)
+    ev = _Evaluator(op)
+    p = len(op.output_labels)
+    if reduce is None:
+        reduce = p > 64
+    if reduce and p > 2:
+        data = np.empty((2, 2, w.size), dtype=complex)
+        for i, om in enumerate(w):
+            data[:, :, i] = np.linalg.qr(ev.response(float(om)), mode="r")
+        outputs = [f"{channel.split('->')[1]}_R[{i}]" for i in range(2)]
+    else:
+        data = np.empty((p, 2, w.size), dtype=complex)
+        for i, om in enumerate(w):
+            data[:, :, i] = ev.response(float(om))
+        outputs = list(op.output_labels)
+    return control.FrequencyResponseData(
+        data, w, inputs=["w[0]", "w[1]"], outputs=outputs, name=channel
+    )
+
+
+@dataclass(frozen=True)
+class GainResult:
+    """The H∞ norm of one channel, where it peaks, and the analytic value if known."""
+
+    channel: str
+    hinf: float
+    peak_frequency: float | None
+    analytic: float | None
+    status: str
+    n_evaluations: int
+    n_agents: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "hinf": None if not np.isfinite(self.hinf) else self.hinf,
+            "peak_frequency": self.peak_frequency,
+            "analytic": self.analytic,
+            "status": self.status,
+            "n_evaluations": self.n_evaluations,
+        }
+
+
+def analytic_gain(network: FormationNetwork, channel: str) -> float | None:
+    """Continuum H∞ of the channel for diagonal D, K: max over axes of 1/(1+k) or 1/(√3(1+k))."""
+    d, k = network.diffusion, network.gain
+    if np.any(d != np.diag(np.diag(d))) or np.any(k != np.diag(np.diag(k))):
+        return None
+    ks = np.diag(k)
+    f = robin_hinf_leader if channel == "w->leader_error" else robin_hinf_l2
+    return float(max(f(float(kk)) for kk in ks))
+
+
+def hinf_norm(
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    *,
+    channel: str = "w->leader_error",
+    decay_rate: float | None = None,
+    points: int = 97,
+) -> GainResult:
+    """H∞ norm of a closed-loop channel by a log sweep plus local refinement.
+
+    An unstable (or marginally stable) closed loop has an unbounded L2 gain: then
+    ``hinf`` is ``inf`` and ``status`` is "unbounded".
+
+    Parameters
+    ----------
+    decay_rate : float, optional
+        The closed loop's decay rate if already known (else computed).
+    points : int
+        Sweep points per run (logarithmic, plus ω = 0).
+    """
+    from .spectrum import closed_loop_spectrum
+
+    op = channel_operator(network, n_agents, channel)
+    analytic = analytic_gain(network, channel)
+    if decay_rate is None:
+        decay_rate = closed_loop_spectrum(network, n_agents).decay_rate
+    if not decay_rate > 0.0:
+        return GainResult(channel, float("inf"), None, analytic, "unbounded", 0, op.n_agents)
+    ev = _Evaluator(op)
+    # the chain's time scales: slowest decay rate up to the largest eigenvalue bound
+    fastest = float(abs(op.A).sum(axis=1).max())  # Gershgorin bound on |λ|
+    lo = max(1e-3 * decay_rate, 1e-12)
+    grid = np.concatenate([[0.0], np.geomspace(lo, 10.0 * fastest, points)])
+    vals = np.array([ev.sigma_max(float(w)) for w in grid])
+    i = int(np.argmax(vals))
+    best_w, best = float(grid[i]), float(vals[i])
+    left = grid[max(i - 1, 0)]
+    right = grid[min(i + 1, grid.size - 1)]
+    if right > left:
+        res = minimize_scalar(
+            lambda w: -ev.sigma_max(float(w)),
+            bounds=(float(left), float(right)),
+            method="bounded",
+            options={"xatol": 1e-10 * max(float(right), 1e-300)},
+        )
+        if -res.fun > best:
+            best, best_w = float(-res.fun), float(res.x)
+    return GainResult(channel, best, best_w, analytic, "finite", ev.count, op.n_agents)

@@ -1,0 +1,139 @@
+r"""Eigenvalues and decay rate of the closed-loop chain, beside the PDE's Robin eigenvalues.
+
+The chain's closed-loop matrix is :math:`A_{cl} = D \otimes L - \tfrac{2}{h}(DK) \otimes
+e_N e_N^T`. Small chains are solved densely; large ones by sparse shift-invert Arnoldi
+around 0, which returns the slowest modes. When D and K are diagonal each axis is the
+scalar problem of :mod:`continuum_ctrl.analysis.robin`, whose eigenvalues −dμ² are the
+continuum (N → ∞) reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from ..discretize import Chain, ChainOperators
+from ..errors import ParameterError
+from ..model import FormationNetwork
+from .robin import robin_eigenvalues
+
+__all__ = ["DENSE_MAX_STATES", "SpectrumResult", "analytic_eigenvalues", "closed_loop_spectrum"]
+
+DENSE_MAX_STATES = 2000
+"""``method="auto"`` computes every eigenvalue densely up to this many states."""
+
+
+@dataclass(frozen=True)
+class SpectrumResult:
+    """The slowest closed-loop eigenvalues of the chain and, where known, of the PDE.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray of complex
+        Slowest first (largest real part first).
+    decay_rate : float
+        −max Re λ: positive when the chain is exponentially stable, negative when unstable.
+    analytic : ndarray or None
+        The PDE's slowest eigenvalues (diagonal D and K), slowest first.
+    analytic_decay_rate : float or None
+    method : str
+        "dense" or "shift-invert".
+    n_agents : int
+    """
+
+    eigenvalues: NDArray[np.complex128]
+    decay_rate: float
+    analytic: NDArray[np.float64] | None
+    analytic_decay_rate: float | None
+    method: str
+    n_agents: int
+
+    @property
+    def stable(self) -> bool:
+        """Exponentially stable chain (every eigenvalue in the open left half-plane)."""
+        return self.decay_rate > 0.0
+
+    def to_dict(self, count: int = 6) -> dict[str, Any]:
+        slow = self.eigenvalues[:count]
+        return {
+            "n_agents": self.n_agents,
+            "method": self.method,
+            "decay_rate": self.decay_rate,
+            "analytic_decay_rate": self.analytic_decay_rate,
+            "stable": self.stable,
+            "slowest": [_complex_json(z) for z in slow],
+            "analytic_slowest": None if self.analytic is None else self.analytic[:count].tolist(),
+        }
+
+
+def _complex_json(z: complex) -> float | dict[str, float]:
+    if abs(z.imag) <= 1e-12 * max(1.0, abs(z.real)):
+        return float(z.real)
+    return {"re": float(z.real), "im": float(z.imag)}
+
+
+def analytic_eigenvalues(network: FormationNetwork, count: int = 6) -> NDArray[np.float64] | None:
+    """The PDE's slowest eigenvalues for diagonal D and K (both axes merged), else None."""
+    d, k = network.diffusion, network.gain
+    if np.any(d != np.diag(np.diag(d))) or np.any(k != np.diag(np.diag(k))):
+        return None
+    vals = np.concatenate([robin_eigenvalues(d[j, j], k[j, j], count) for j in range(2)])
+    return np.sort(vals)[::-1][:count]
+
+
+def closed_loop_spectrum(
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    *,
+    count: int = 6,
+    method: str = "auto",
+) -> SpectrumResult:
+    """The ``count`` slowest eigenvalues of the closed-loop chain and its decay rate.
+
+    Parameters
+    ----------
+    network : FormationNetwork
+    n_agents : int or Chain
+    count : int
+        Number of slowest eigenvalues returned (all, for "dense", are computed).
+    method : {"auto", "dense", "shift-invert"}
+    """
+    ops = ChainOperators(n_agents, network.diffusion)
+    a = ops.closed_loop_A(network.gain)
+    n = ops.n_states
+    if method == "auto":
+        method = "dense" if n <= DENSE_MAX_STATES else "shift-invert"
+    if method == "dense":
+        eig = np.linalg.eigvals(a.toarray())
+    elif method == "shift-invert":
+        k = min(max(count, 6), n - 2)
+        eig = _shift_invert(a, k)
+    else:
+        raise ParameterError(f"`method` must be 'auto', 'dense' or 'shift-invert', got {method!r}")
+    eig = eig[np.argsort(-eig.real, kind="stable")]
+    analytic = analytic_eigenvalues(network, count)
+    return SpectrumResult(
+        eigenvalues=eig.astype(complex),
+        decay_rate=float(-eig.real.max()),
+        analytic=analytic,
+        analytic_decay_rate=None if analytic is None else float(-analytic.max()),
+        method=method,
+        n_agents=ops.chain.n_agents,
+    )
+
+
+def _shift_invert(a: Any, k: int) -> NDArray[np.complex128]:
+    """Eigenvalues nearest 0 (the slowest modes) by ARPACK in shift-invert mode."""
+    last: Exception | None = None
+    scale = float(abs(a.diagonal()).max())
+    for sigma in (0.0, 1e-9 * scale, -1e-6 * scale):
+        try:
+            vals = spla.eigs(a.tocsc(), k=k, sigma=sigma, which="LM", return_eigenvectors=False)
+            return np.asarray(vals, dtype=complex)
+        except (RuntimeError, spla.ArpackNoConvergence) as exc:  # singular shift, no convergence
+            last = exc
+    raise ParameterError(f"shift-invert eigenvalue search failed: {last}") from last
