@@ -10,10 +10,13 @@ cannot be written), reported as one line ``continuum-ctrl: error: <message>`` on
 ``--debug`` shows the traceback instead. Warnings (e.g. :class:`FormationWarning` when the
 anchor and the formation disagree) are printed as one ``continuum-ctrl: warning: ...`` line.
 
+Exit status 3 (``certify``): the report was written but stability is not certified.
+
 Examples
 --------
 .. code-block:: console
 
+    $ continuum-ctrl certify examples/paper.toml --json out/paper/certificate.json
     $ continuum-ctrl simulate examples/paper.toml --out out/paper
     $ continuum-ctrl simulate examples/paper.toml --out out/big --agents 2000 --method radau
 """
@@ -71,14 +74,18 @@ class Command:
 def _configure_simulate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
     parser.add_argument(
-        "--out", type=Path, required=True, metavar="DIR",
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
         help="directory for the figures and summary.json (created if missing)",
     )
     parser.add_argument(
         "--agents", type=int, metavar="N", help="override network.n_agents of the scenario"
     )
     parser.add_argument(
-        "--method", choices=("auto", "exact", "radau"),
+        "--method",
+        choices=("auto", "exact", "radau"),
         help="override simulation.method of the scenario",
     )
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
@@ -89,8 +96,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from .scenario import Scenario
 
     scenario = Scenario.from_toml(args.scenario)
-    for option, name, value in (("--agents", "n_agents", args.agents),
-                                ("--method", "method", args.method)):
+    for option, name, value in (
+        ("--agents", "n_agents", args.agents),
+        ("--method", "method", args.method),
+    ):
         if value is not None:
             try:
                 scenario = scenario.with_changes(**{name: value})
@@ -112,10 +121,14 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if not args.quiet:
         e0, e1 = result.formation_error[0], result.formation_error[-1]
         ratio = f" (x{e1 / e0:.3g})" if e0 > 0 else ""
-        print(f"{scenario.name}: N = {result.n_agents} agents, method {result.stats.method}, "
-              f"t in [{result.time[0]:g}, {result.time[-1]:g}]")
-        print(f"  formation error |y|: {e0:.4g} at t = {result.time[0]:g} -> "
-              f"{e1:.4g} at t = {result.time[-1]:g}{ratio}")
+        print(
+            f"{scenario.name}: N = {result.n_agents} agents, method {result.stats.method}, "
+            f"t in [{result.time[0]:g}, {result.time[-1]:g}]"
+        )
+        print(
+            f"  formation error |y|: {e0:.4g} at t = {result.time[0]:g} -> "
+            f"{e1:.4g} at t = {result.time[-1]:g}{ratio}"
+        )
         print(f"  wrote {len(files)} files to {out}: {', '.join(p.name for p in files)}")
     return EXIT_OK
 
@@ -135,6 +148,67 @@ def _output_dir(path: Path) -> Path:
     return path
 
 
+# -- certify --------------------------------------------------------------------------
+EXIT_NOT_CERTIFIED = 3
+
+
+def _configure_certify(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    parser.add_argument(
+        "--json",
+        type=Path,
+        required=True,
+        metavar="FILE",
+        help="write the certificate JSON here (parent directories are created)",
+    )
+    parser.add_argument(
+        "--agents", type=int, metavar="N", help="override network.n_agents of the scenario"
+    )
+    parser.add_argument(
+        "--structure",
+        choices=("auto", "dense", "block-diagonal"),
+        default="auto",
+        help="LMI variable P: dense (small N) or one 2x2 block per agent (default: auto)",
+    )
+    parser.add_argument(
+        "--no-simulate",
+        action="store_true",
+        help="skip the simulation that checks Theorems 1-2 along a trajectory",
+    )
+    parser.add_argument("--quiet", action="store_true", help="print nothing")
+
+
+def _run_certify(args: argparse.Namespace) -> int:
+    from .scenario import Scenario
+
+    scenario = Scenario.from_toml(args.scenario)
+    if args.agents is not None:
+        try:
+            scenario = scenario.with_changes(n_agents=args.agents)
+        except ParameterError as exc:
+            raise ParameterError(f"--agents: {exc}") from exc
+    target = _output_file(args.json, "--json")
+    cert = scenario.certify(structure=args.structure, simulate=not args.no_simulate)
+    payload = cert.to_dict()
+    payload["continuum_ctrl_version"] = __version__
+    payload["scenario_file"] = str(args.scenario)
+    target.write_text(json.dumps(payload, indent=2, allow_nan=False, ensure_ascii=False) + "\n")
+    if not args.quiet:
+        status = cert.stability.status
+        print(f"{scenario.name}: N = {scenario.n_agents} agents, stability {status}")
+        print(f"  {cert.verdict}")
+        print(f"  wrote {target}")
+    return EXIT_OK if cert.certified_stable else EXIT_NOT_CERTIFIED
+
+
+def _output_file(path: Path, option: str) -> Path:
+    """Check that ``path`` can be written (creating its parent directories)."""
+    if path.is_dir():
+        raise ParameterError(f"{option} {path}: is a directory, not a file")
+    _output_dir(path.parent if str(path.parent) else Path("."))
+    return path
+
+
 COMMANDS: tuple[Command, ...] = (
     Command(
         name="simulate",
@@ -146,6 +220,17 @@ COMMANDS: tuple[Command, ...] = (
         ),
         configure=_configure_simulate,
         run=_run_simulate,
+    ),
+    Command(
+        name="certify",
+        help="certify the closed loop (spectrum, H-infinity, LMIs) and check the paper's "
+        "claims; exit 0 if stability is certified, 3 if not",
+        examples=(
+            "continuum-ctrl certify examples/paper.toml --json out/paper/certificate.json",
+            "continuum-ctrl certify examples/paper.toml --json cert.json --agents 50",
+        ),
+        configure=_configure_certify,
+        run=_run_certify,
     ),
 )
 """The subcommands, in the order ``--help`` lists them."""
@@ -175,7 +260,9 @@ def build_parser() -> argparse.ArgumentParser:
     # resetting a ``--debug`` given before it.
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
-        "--debug", action="store_true", default=argparse.SUPPRESS,
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
         help="show the full traceback when something fails",
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)

@@ -200,3 +200,72 @@ def test_console_script_exit_status(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert proc.stdout == ""
     assert "not found" in _one_error_line(proc.stderr)
+
+
+# -- certify -------------------------------------------------------------------------------
+CERT_KEYS = (
+    "discretisation",
+    "paper_condition",
+    "tight_condition",
+    "spectrum",
+    "stability_certificate",
+    "gains",
+    "paper_bounds",
+    "theorems",
+)
+
+
+def test_certify_paper_writes_json_exit_0(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The paper scenario is certified (exit 0); the JSON has every DESIGN §6 section.
+
+    Reference: the leader-error H∞ of the chain equals (I + K)⁻¹'s largest entry 1/(1 + 5)
+    exactly (the chain's DC gain is exact and the peak is at ω = 0).
+    """
+    target = tmp_path / "deep" / "cert.json"
+    rc = cli.main(["certify", str(EXAMPLES / "paper.toml"), "--json", str(target)])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    data = json.loads(target.read_text())
+    for key in CERT_KEYS:
+        assert key in data
+    assert data["stability_certificate"]["status"] == "verified"
+    lead = data["gains"]["w->leader_error"]
+    assert abs(lead["hinf"] - 1 / 6) < 1e-12
+    assert lead["upper_bound"] >= lead["hinf"]
+    assert "verified" in out.out
+
+
+def test_certify_unstable_gain_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """k = −2 < −1 is unstable (an eigenvalue +dν² with ν cosh ν = 2 sinh ν): exit 3."""
+    scen = _write(tmp_path, "[leader]\nK = [-2.0, 5.0]\n")
+    target = tmp_path / "cert.json"
+    rc = cli.main(["certify", str(scen), "--json", str(target), "--quiet"])
+    assert rc == 3
+    data = json.loads(target.read_text())
+    assert data["stability_certificate"]["status"] == "failed"
+    assert data["spectrum"]["decay_rate"] < 0
+    for gain in data["gains"].values():
+        assert gain["status"] == "unbounded" and gain["hinf"] is None
+    assert capsys.readouterr().out == ""
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [("[leader]\nK = [1, 2, 3]\n", "`leader.K`"), ("[network\n", "line")],
+)
+def test_certify_bad_input_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, fragment: str
+) -> None:
+    scen = _write(tmp_path, text)
+    rc = cli.main(["certify", str(scen), "--json", str(tmp_path / "c.json")])
+    assert rc == 2
+    assert fragment in _one_error_line(capsys.readouterr().err)
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_certify_json_is_a_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = cli.main(["certify", str(EXAMPLES / "paper.toml"), "--json", str(tmp_path)])
+    assert rc == 2
+    assert "--json" in _one_error_line(capsys.readouterr().err)

@@ -120,31 +120,54 @@ class Certificate:
                 "scope": f"chain of N = {n} agents (analytic: PDE limit)",
             }
         spec = self.spectrum.to_dict()
-        return {
-            "continuum_ctrl_certificate": 1,
-            "verdict": self.verdict,
-            "scenario": self.scenario.to_dict(),
-            "discretisation": {
-                "scheme": self.scenario.scheme,
-                "n_agents": n,
-                "n_states": 2 * n,
-            },
-            "paper_condition": self.paper.to_dict(),
-            "tight_condition": self.tight.to_dict(),
-            "spectrum": {
-                "decay_rate": spec["decay_rate"],
-                "analytic_decay_rate": spec["analytic_decay_rate"],
-                "slowest": spec["slowest"],
-                "analytic_slowest": spec["analytic_slowest"],
-                "stable": spec["stable"],
-                "method": spec["method"],
-            },
-            "stability_certificate": self.stability.to_dict(),
-            "gains": gains,
-            "lmi": [c.to_dict() for c in self.lmis],
-            "paper_bounds": self.paper_bounds,
-            "theorems": [c.to_dict() for c in self.theorems],
-        }
+        return _json_ready(
+            {
+                "continuum_ctrl_certificate": 1,
+                "verdict": self.verdict,
+                "scenario": self.scenario.to_dict(),
+                "discretisation": {
+                    "scheme": self.scenario.scheme,
+                    "n_agents": n,
+                    "n_states": 2 * n,
+                },
+                "paper_condition": self.paper.to_dict(),
+                "tight_condition": self.tight.to_dict(),
+                "spectrum": {
+                    "decay_rate": spec["decay_rate"],
+                    "analytic_decay_rate": spec["analytic_decay_rate"],
+                    "slowest": spec["slowest"],
+                    "analytic_slowest": spec["analytic_slowest"],
+                    "stable": spec["stable"],
+                    "method": spec["method"],
+                },
+                "stability_certificate": self.stability.to_dict(),
+                "gains": gains,
+                "lmi": [c.to_dict() for c in self.lmis],
+                "paper_bounds": self.paper_bounds,
+                "theorems": [c.to_dict() for c in self.theorems],
+            }
+        )
+
+
+def _fmt(x: float | None) -> str:
+    if x is None:
+        return "unknown"
+    return f"{x:.6g}" if np.isfinite(x) else "unbounded"
+
+
+def _json_ready(obj: Any) -> Any:
+    """Replace non-finite floats by None (JSON has no inf/NaN; the status fields say why)."""
+    if isinstance(obj, dict):
+        return {k: _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_ready(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
 
 
 def _structure(structure: str, n_agents: int) -> str:
@@ -482,14 +505,14 @@ def _verdict(
     if not pc.holds and stab.status == "verified":
         parts.append(
             f"The paper's condition does not hold (σ2 = {pc.sigma2:.4g} ≥ σ1 = {pc.sigma1:.4g}), "
-            f"but the system is certified stable by {stab.method.split(',')[0]}."
+            f"but the system is certified stable by a {stab.method.split(', re-verified')[0]}."
         )
     if spec.analytic_decay_rate is not None:
         parts.append(
             f"Continuum limit (a PDE statement, not certified): decay rate "
             f"{spec.analytic_decay_rate:.6g}; analytic gains "
             + ", ".join(
-                f"{ch} = {gains[ch].analytic:.6g}"
+                f"{ch} = {_fmt(gains[ch].analytic)}"
                 for ch in CHANNELS
                 if gains[ch].analytic is not None
             )
