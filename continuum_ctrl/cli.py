@@ -32,7 +32,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from . import __version__
 from .errors import ContinuumCtrlError, ParameterError
@@ -157,9 +157,20 @@ def _configure_certify(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--json",
         type=Path,
-        required=True,
         metavar="FILE",
         help="write the certificate JSON here (parent directories are created)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="write report.html, report.md (with PNG figures) and certificate.json here",
+    )
+    parser.add_argument(
+        "--convergence",
+        type=_int_list,
+        metavar="N1,N2,...",
+        help="chain sizes of the report's convergence study (default 10,20,40,80,160)",
     )
     parser.add_argument(
         "--agents", type=int, metavar="N", help="override network.n_agents of the scenario"
@@ -179,26 +190,140 @@ def _configure_certify(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_certify(args: argparse.Namespace) -> int:
-    from .scenario import Scenario
-
-    scenario = Scenario.from_toml(args.scenario)
-    if args.agents is not None:
-        try:
-            scenario = scenario.with_changes(n_agents=args.agents)
-        except ParameterError as exc:
-            raise ParameterError(f"--agents: {exc}") from exc
-    target = _output_file(args.json, "--json")
+    if args.json is None and args.out is None:
+        raise ParameterError("certify needs --json FILE and/or --out DIR")
+    scenario = _load(args)
+    target = None if args.json is None else _output_file(args.json, "--json")
+    out = None if args.out is None else _output_dir(args.out)
+    progress = _progress(args.quiet)
+    progress("certifying", 0, 1)
     cert = scenario.certify(structure=args.structure, simulate=not args.no_simulate)
     payload = cert.to_dict()
     payload["continuum_ctrl_version"] = __version__
     payload["scenario_file"] = str(args.scenario)
-    target.write_text(json.dumps(payload, indent=2, allow_nan=False, ensure_ascii=False) + "\n")
+    written: list[Path] = []
+    if out is not None:
+        from .report import CONVERGENCE_SIZES, build_report
+
+        sizes = CONVERGENCE_SIZES if args.convergence is None else args.convergence
+        report = build_report(cert, convergence_sizes=sizes, progress=progress)
+        report.data["continuum_ctrl_version"] = __version__
+        report.data["scenario_file"] = str(args.scenario)
+        written += report.write(out)
+        payload = report.data
+    progress("done", 1, 1)
+    if target is not None:
+        text = json.dumps(payload, indent=2, allow_nan=False, ensure_ascii=False)
+        target.write_text(text + "\n")
+        written.append(target)
     if not args.quiet:
         status = cert.stability.status
         print(f"{scenario.name}: N = {scenario.n_agents} agents, stability {status}")
         print(f"  {cert.verdict}")
-        print(f"  wrote {target}")
+        print(f"  wrote {', '.join(str(p) for p in written)}")
     return EXIT_OK if cert.certified_stable else EXIT_NOT_CERTIFIED
+
+
+def _load(args: argparse.Namespace) -> Any:
+    from .scenario import Scenario
+
+    scenario = Scenario.from_toml(args.scenario)
+    if getattr(args, "agents", None) is not None:
+        try:
+            scenario = scenario.with_changes(n_agents=args.agents)
+        except ParameterError as exc:
+            raise ParameterError(f"--agents: {exc}") from exc
+    return scenario
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected integers like 10,20,40, got {text!r}") from exc
+    if not values or min(values) < 2:
+        raise argparse.ArgumentTypeError(f"chain sizes must be >= 2, got {text!r}")
+    return values
+
+
+def _gain(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--K takes 2 or 4 numbers, got {text!r}") from exc
+    if len(values) not in (2, 4):
+        raise argparse.ArgumentTypeError(
+            f"--K takes 2 numbers (diagonal) or 4 (row-major 2x2), got {text!r}"
+        )
+    return values
+
+
+def _progress(quiet: bool) -> Callable[[str, int, int], None]:
+    """A one-line progress display on stderr when it is a terminal; silent otherwise."""
+    stream = sys.stderr
+    if quiet or not stream.isatty():
+        return lambda message, done, total: None
+
+    def show(message: str, done: int, total: int) -> None:
+        width = 24
+        filled = int(width * done / max(total, 1))
+        end = "\n" if done >= total and message == "done" else ""
+        stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {message:<40}{end}")
+        stream.flush()
+
+    return show
+
+
+# -- bode -------------------------------------------------------------------------------
+def _configure_bode(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    parser.add_argument(
+        "--out", type=Path, required=True, metavar="FILE.png", help="figure file to write (PNG)"
+    )
+    parser.add_argument(
+        "--K",
+        type=_gain,
+        action="append",
+        metavar="'k1 k2'",
+        help="a leader gain to compare (repeatable): two numbers for diag(k1, k2) or four "
+        "for a full 2x2 matrix; default the scenario's K",
+    )
+    parser.add_argument(
+        "--agents", type=int, metavar="N", help="override network.n_agents of the scenario"
+    )
+    parser.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+
+def _run_bode(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .model import FormationNetwork
+    from .plotting import plot_bode
+
+    scenario = _load(args)
+    if args.out.suffix.lower() != ".png":
+        raise ParameterError(f"--out {args.out}: the figure is written as PNG (use .png)")
+    target = _output_file(args.out, "--out")
+    base = scenario.network
+    gains = (
+        [base.gain]
+        if not args.K
+        else [np.diag(k) if len(k) == 2 else np.reshape(k, (2, 2)) for k in args.K]
+    )
+    nets = []
+    for k in gains:
+        try:
+            nets.append(FormationNetwork(base.diffusion, k, base.formation, anchor=base.anchor))
+        except ParameterError as exc:
+            raise ParameterError(f"--K: {exc}") from exc
+    fig = plot_bode(nets, scenario.n_agents)
+    fig.savefig(target, dpi=100)
+    if not args.quiet:
+        print(
+            f"{scenario.name}: Bode / singular values of {len(nets)} leader gain(s), "
+            f"N = {scenario.n_agents}; wrote {target}"
+        )
+    return EXIT_OK
 
 
 def _output_file(path: Path, option: str) -> Path:
@@ -226,11 +351,21 @@ COMMANDS: tuple[Command, ...] = (
         help="certify the closed loop (spectrum, H-infinity, LMIs) and check the paper's "
         "claims; exit 0 if stability is certified, 3 if not",
         examples=(
-            "continuum-ctrl certify examples/paper.toml --json out/paper/certificate.json",
+            "continuum-ctrl certify examples/paper.toml --out out/report",
             "continuum-ctrl certify examples/paper.toml --json cert.json --agents 50",
         ),
         configure=_configure_certify,
         run=_run_certify,
+    ),
+    Command(
+        name="bode",
+        help="Bode and singular-value plots of disturbance rejection, for one or several K",
+        examples=(
+            "continuum-ctrl bode examples/paper.toml --out bode.png",
+            "continuum-ctrl bode examples/paper.toml --out bode.png --K '5 8' --K '1 1' --K '0 0'",
+        ),
+        configure=_configure_bode,
+        run=_run_bode,
     ),
 )
 """The subcommands, in the order ``--help`` lists them."""

@@ -35,7 +35,10 @@ __all__ = [
     "MAX_DRAWN_AGENTS",
     "MAX_SURFACE_GRID",
     "TRAJECTORY_LINES_MAX_AGENTS",
+    "bode_frequencies",
     "paper_figures",
+    "plot_bode",
+    "plot_convergence",
     "plot_errors",
     "plot_paths",
     "plot_spatiotemporal",
@@ -66,9 +69,7 @@ def _subsample(n: int, m: int) -> IntArray:
 
 def _coordinate(coordinate: int | str) -> int:
     if isinstance(coordinate, bool) or coordinate not in _COORDINATES:
-        raise ParameterError(
-            f"`coordinate` must be 0 or 1 (or 'x1', 'x2'), got {coordinate!r}"
-        )
+        raise ParameterError(f"`coordinate` must be 0 or 1 (or 'x1', 'x2'), got {coordinate!r}")
     return _COORDINATES[coordinate]
 
 
@@ -76,9 +77,7 @@ def _check_result(result: Any) -> SimulationResult:
     from .simulate import SimulationResult
 
     if not isinstance(result, SimulationResult):
-        raise ParameterError(
-            f"`result` must be a SimulationResult, got {type(result).__name__}"
-        )
+        raise ParameterError(f"`result` must be a SimulationResult, got {type(result).__name__}")
     return result
 
 
@@ -136,9 +135,7 @@ def plot_spatiotemporal(
         ax = _new_axes("3d", computed_zorder=False)
         ax.view_init(elev=28, azim=-58)
     elif not hasattr(ax, "plot_surface"):
-        raise ParameterError(
-            f"`ax` must be a 3-D Axes (projection='3d'), got {type(ax).__name__}"
-        )
+        raise ParameterError(f"`ax` must be a 3-D Axes (projection='3d'), got {type(ax).__name__}")
     theta = np.concatenate([[0.0], res.theta])  # column 0 is the anchor
 
     def values(rows: IntArray, columns: IntArray) -> NDArray[np.float64]:
@@ -220,23 +217,40 @@ def plot_paths(result: SimulationResult, ax: Axes | None = None) -> Axes:
     pos = res.positions[np.ix_(times, agents)]
     colours = matplotlib.colormaps["viridis"]
     for col, i in enumerate(agents):
-        ax.plot(pos[:, col, 0], pos[:, col, 1], color=colours(0.9 * res.theta[i]),
-                linewidth=0.9, alpha=0.85)
+        ax.plot(
+            pos[:, col, 0],
+            pos[:, col, 1],
+            color=colours(0.9 * res.theta[i]),
+            linewidth=0.9,
+            alpha=0.85,
+        )
     ax.plot(pos[0, :, 0], pos[0, :, 1], "o", color="tab:blue", markersize=4, label="start")
     ax.plot(pos[-1, :, 0], pos[-1, :, 1], "s", color="tab:orange", markersize=4, label="end")
     formation = res.network.formation
     target = np.vstack([formation.offset, res.target])
-    ax.plot(target[:, 0], target[:, 1], "--", color="k", linewidth=1.5,
-            label="target x̄(θ)")
+    ax.plot(target[:, 0], target[:, 1], "--", color="k", linewidth=1.5, label="target x̄(θ)")
     if res.network.anchor_mismatch:
         try:
             settled = res.network.settled_formation().position(np.linspace(0.0, 1.0, 2))
-            ax.plot(settled[:, 0], settled[:, 1], ":", color="tab:red", linewidth=1.5,
-                    label="settled line")
+            ax.plot(
+                settled[:, 0],
+                settled[:, 1],
+                ":",
+                color="tab:red",
+                linewidth=1.5,
+                label="settled line",
+            )
         except ParameterError:
             pass
-    ax.plot(*res.anchor, "*", color="tab:red", markersize=13, markeredgecolor="k",
-            label="anchor θ = 0", zorder=5)
+    ax.plot(
+        *res.anchor,
+        "*",
+        color="tab:red",
+        markersize=13,
+        markeredgecolor="k",
+        label="anchor θ = 0",
+        zorder=5,
+    )
     drawn = "" if agents.size == res.n_agents else f" ({agents.size} of {res.n_agents} drawn)"
     ax.set_xlabel("x₁")
     ax.set_ylabel("x₂")
@@ -337,3 +351,150 @@ def paper_figures(
         fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.15)
         written.append(path)
     return written
+
+
+# -- frequency domain -----------------------------------------------------------------------
+def bode_frequencies(networks: Any, n_agents: int, points: int = 240) -> NDArray[np.float64]:
+    """A frequency grid spanning the chains' time scales: slowest rate/100 … fastest·10."""
+    from .analysis.spectrum import closed_loop_spectrum
+
+    nets = list(networks)
+    rates = [abs(closed_loop_spectrum(net, n_agents).decay_rate) for net in nets]
+    lo = max(min(r for r in rates if r > 0) if any(r > 0 for r in rates) else 1e-3, 1e-9)
+    dmax = max(float(np.linalg.eigvalsh(net.diffusion)[-1]) for net in nets)
+    hi = 10.0 * 4.0 * dmax * n_agents**2
+    return np.geomspace(lo / 100.0, hi, points)
+
+
+def plot_bode(
+    networks: Any,
+    n_agents: int,
+    *,
+    labels: Any = None,
+    omega: Any = None,
+    fig: Figure | None = None,
+) -> Figure:
+    """Bode and singular-value plots of disturbance rejection for one or several leaders.
+
+    Columns: w[0] → leader_error[0] and w[1] → leader_error[1] (magnitude above, phase
+    below; the cross terms vanish for diagonal D and K), and the MIMO singular values of
+    w → leader error (above) and w → formation error z (below). Each network (typically the
+    same D with different gains K) has one colour in every panel; for diagonal D and K the
+    PDE's transfer function sinh q/(q cosh q + k sinh q) is drawn dotted.
+
+    Parameters
+    ----------
+    networks : FormationNetwork or sequence of them
+    n_agents : int
+        Agents N of the chain.
+    labels : sequence of str, optional
+        Legend entries (default "K = …").
+    omega : array_like, optional
+        Frequencies in rad/s (default :func:`bode_frequencies`).
+    fig : matplotlib Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .analysis.gains import frequency_response
+    from .analysis.robin import robin_transfer
+    from .analysis.spectrum import closed_loop_spectrum
+    from .model import FormationNetwork
+
+    nets = [networks] if isinstance(networks, FormationNetwork) else list(networks)
+    if not nets or not all(isinstance(n, FormationNetwork) for n in nets):
+        raise ParameterError("`networks` must be a FormationNetwork or a sequence of them")
+    if labels is None:
+        labels = [f"K = {_matrix_label(n.gain)}" for n in nets]
+    labels = list(labels)
+    if len(labels) != len(nets):
+        raise ParameterError(f"`labels` must have {len(nets)} entries, got {len(labels)}")
+    w = bode_frequencies(nets, n_agents) if omega is None else np.asarray(omega, dtype=float)
+    if fig is None:
+        fig = Figure(figsize=(13, 7), layout="constrained")
+    axes = fig.subplots(2, 3, sharex=True)
+    colors = matplotlib.colormaps["tab10"](np.arange(len(nets)) % 10)
+    for net, label, color in zip(nets, labels, colors, strict=True):
+        stable = closed_loop_spectrum(net, n_agents).stable
+        tag = label if stable else f"{label} (unstable)"
+        lead = np.asarray(frequency_response(net, n_agents, w).frdata)
+        form = np.asarray(
+            frequency_response(net, n_agents, w, channel="w->formation_error", reduce=True).frdata
+        )
+        diagonal = not np.any(net.diffusion - np.diag(np.diag(net.diffusion))) and not np.any(
+            net.gain - np.diag(np.diag(net.gain))
+        )
+        for j in range(2):
+            h = lead[j, j, :]
+            axes[0, j].loglog(w, np.abs(h), color=color, label=tag)
+            axes[1, j].semilogx(w, np.degrees(np.unwrap(np.angle(h))), color=color)
+            if diagonal and stable:
+                g = robin_transfer(1j * w, float(net.diffusion[j, j]), float(net.gain[j, j]))
+                axes[0, j].loglog(w, np.abs(g), ":", color=color, lw=1)
+        sv_lead = np.linalg.svd(np.moveaxis(lead, -1, 0), compute_uv=False)
+        sv_form = np.linalg.svd(np.moveaxis(form, -1, 0), compute_uv=False)
+        axes[0, 2].loglog(w, sv_lead[:, 0], color=color, label=tag)
+        axes[0, 2].loglog(w, sv_lead[:, 1], "--", color=color, lw=1)
+        axes[1, 2].loglog(w, sv_form[:, 0], color=color)
+        axes[1, 2].loglog(w, sv_form[:, 1], "--", color=color, lw=1)
+    for j in range(2):
+        axes[0, j].set_title(f"w[{j}] → leader_error[{j}]")
+        axes[0, j].set_ylabel("magnitude")
+        axes[1, j].set_ylabel("phase (deg)")
+    axes[0, 2].set_title("w → leader error: σ_max, σ_min (--)")
+    axes[0, 2].set_ylabel("singular value")
+    axes[1, 2].set_title("w → formation error z: σ_max, σ_min (--)")
+    axes[1, 2].set_ylabel("singular value")
+    for ax in axes[1]:
+        ax.set_xlabel("frequency ω (rad/s)")
+    for ax in axes.ravel():
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=8, loc="lower left")
+    fig.suptitle(
+        f"Disturbance rejection, chain of N = {n_agents} agents (dotted: PDE transfer function)"
+    )
+    return fig
+
+
+def _matrix_label(m: NDArray[np.float64]) -> str:
+    if not np.any(m - np.diag(np.diag(m))):
+        return f"diag({m[0, 0]:g}, {m[1, 1]:g})"
+    return (
+        "[["
+        + ", ".join(f"{v:g}" for v in m[0])
+        + "], ["
+        + ", ".join(f"{v:g}" for v in m[1])
+        + "]]"
+    )
+
+
+def plot_convergence(rows: Any, ax: Axes | None = None) -> Axes:
+    """Relative distance to the continuum value against N (log-log), one line per quantity.
+
+    ``rows`` are dicts with ``n_agents`` and, per quantity, ``<name>`` and
+    ``<name>_analytic`` (as :func:`continuum_ctrl.report.convergence_table` returns).
+    """
+    if ax is None:
+        ax = _new_axes()
+    ns = np.array([r["n_agents"] for r in rows], dtype=float)
+    for name, label in (
+        ("decay_rate", "decay rate"),
+        ("hinf_leader", "H∞ w→leader error"),
+        ("hinf_formation", "H∞ w→formation error"),
+    ):
+        vals = [r.get(name) for r in rows]
+        refs = [r.get(f"{name}_analytic") for r in rows]
+        if any(v is None or ref is None or ref == 0 for v, ref in zip(vals, refs, strict=True)):
+            continue
+        err = np.abs(np.array(vals, float) - np.array(refs, float)) / np.abs(np.array(refs, float))
+        if np.all(err > 0):
+            ax.loglog(ns, err, "o-", label=label)
+    if ns.size > 1:
+        ax.loglog(ns, (ns[0] / ns) ** 2 * 0.5 * ax.get_ylim()[1], "k:", lw=1, label="slope −2")
+    ax.set_xlabel("agents N")
+    ax.set_ylabel("relative distance to the PDE value")
+    ax.set_title("convergence of the chain to the continuum")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax

@@ -75,7 +75,7 @@ def robin_eigenvalues(d: float, k: float, count: int = 5) -> FloatArray:
     return -d * mu * np.abs(mu)
 
 
-def robin_transfer(s: complex | NDArray[np.complex128], d: float, k: float) -> NDArray:
+def robin_transfer(s: complex | NDArray[np.complexfloating], d: float, k: float) -> NDArray:
     r"""G(s) = sinh q / (q cosh q + k sinh q), q = √(s/d): w → y(1) of one axis."""
     s_arr = np.asarray(s, dtype=complex)
     q = np.sqrt(s_arr / d)

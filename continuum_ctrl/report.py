@@ -1,0 +1,450 @@
+"""Certificate reports: one self-contained HTML file, Markdown with PNGs, and the JSON.
+
+:func:`build_report` turns a :class:`~continuum_ctrl.analysis.certificate.Certificate`
+into a :class:`Report` — the certificate's JSON plus a convergence study in N and the
+figures (simulation, Bode / singular values, convergence). :meth:`Report.write` writes
+``report.html`` (figures embedded as data URIs: no network access needed to view it, no
+external URL), ``report.md`` with the PNG files beside it, and ``certificate.json``.
+Markdown and HTML are rendered from the same rows with the same number formatting, so
+they say the same numbers as each other and as the JSON.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import itertools
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from . import __version__
+from .errors import ParameterError
+
+if TYPE_CHECKING:
+    from .analysis.certificate import Certificate
+    from .scenario import Scenario
+
+__all__ = ["CONVERGENCE_SIZES", "Report", "build_report", "convergence_table", "fmt"]
+
+CONVERGENCE_SIZES = (10, 20, 40, 80, 160)
+"""Chain sizes of the convergence study (DESIGN: the N → ∞ limit is supported, not proved)."""
+
+Progress = Callable[[str, int, int], None]
+
+
+def fmt(value: Any, digits: int = 6) -> str:
+    """The one number format of the reports (Markdown and HTML alike)."""
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        if not np.isfinite(value):
+            return "unbounded" if value > 0 else "−unbounded"
+        return f"{float(value):.{digits}g}"
+    if isinstance(value, dict) and set(value) == {"re", "im"}:
+        return (
+            f"{value['re']:.{digits}g} {'+' if value['im'] >= 0 else '−'} {abs(value['im']):.3g}i"
+        )
+    return str(value)
+
+
+def convergence_table(
+    scenario: Scenario, sizes: Sequence[int] = CONVERGENCE_SIZES, progress: Progress | None = None
+) -> list[dict[str, Any]]:
+    """Decay rate and H∞ of both channels for the chain at each N, beside the PDE values.
+
+    Observed orders log₂(e_N / e_{2N}) are added when the sizes double.
+    """
+    from .analysis.gains import hinf_norm
+    from .analysis.spectrum import closed_loop_spectrum
+
+    rows: list[dict[str, Any]] = []
+    for i, n in enumerate(sizes):
+        if progress is not None:
+            progress(f"convergence N = {n}", i, len(sizes))
+        spec = closed_loop_spectrum(scenario.network, n)
+        lead = hinf_norm(scenario.network, n, decay_rate=spec.decay_rate)
+        form = hinf_norm(
+            scenario.network, n, channel="w->formation_error", decay_rate=spec.decay_rate
+        )
+        rows.append(
+            {
+                "n_agents": int(n),
+                "decay_rate": spec.decay_rate,
+                "decay_rate_analytic": spec.analytic_decay_rate,
+                "hinf_leader": lead.hinf if np.isfinite(lead.hinf) else None,
+                "hinf_leader_analytic": lead.analytic,
+                "hinf_formation": form.hinf if np.isfinite(form.hinf) else None,
+                "hinf_formation_analytic": form.analytic,
+            }
+        )
+    if progress is not None:
+        progress("convergence done", len(sizes), len(sizes))
+    for key in ("decay_rate", "hinf_formation"):
+        for a, b in itertools.pairwise(rows):
+            ref = a.get(f"{key}_analytic")
+            ok = ref is not None and a[key] is not None and b[key] is not None
+            if ok and b["n_agents"] == 2 * a["n_agents"]:
+                ea, eb = abs(a[key] - ref), abs(b[key] - ref)
+                b[f"{key}_order"] = float(np.log2(ea / eb)) if ea > 0 and eb > 0 else None
+    return rows
+
+
+@dataclass
+class Report:
+    """The report's data (JSON-ready) and its figures (PNG bytes by file name)."""
+
+    data: dict[str, Any]
+    figures: dict[str, bytes] = field(default_factory=dict)
+
+    # -- rendering -----------------------------------------------------------------
+    def sections(self) -> list[tuple[str, list[str], list[list[str]], str]]:
+        """(title, header, rows, text) for each table section, shared by MD and HTML."""
+        d = self.data
+        out: list[tuple[str, list[str], list[list[str]], str]] = []
+        sc = d["scenario"]
+        out.append(
+            (
+                "Model and scenario",
+                ["quantity", "value"],
+                [
+                    ["agents N (chain)", fmt(d["discretisation"]["n_agents"])],
+                    ["states", fmt(d["discretisation"]["n_states"])],
+                    ["scheme", sc["network"]["scheme"]],
+                    ["D", fmt(sc["network"]["D"])],
+                    ["K", fmt(sc["leader"]["K"])],
+                    ["formation [[a1, a2], [a3, a4]]", fmt(sc["formation"]["coefficients"])],
+                    ["anchor", fmt(sc["anchor"]["position"])],
+                    ["disturbance", fmt(sc["disturbance"])],
+                    [
+                        "simulation",
+                        f"t ∈ [0, {fmt(sc['simulation']['t_final'])}], "
+                        f"{sc['simulation']['samples']} samples",
+                    ],
+                ],
+                "The PDE x_t = D x_θθ, x(0) = anchor, x_θ(1) = u + w with the leader law (9), "
+                "discretised as the chain of the paper's Remark 2.",
+            )
+        )
+        pc, tc = d["paper_condition"], d["tight_condition"]
+        out.append(
+            (
+                "The paper's condition and the tight condition",
+                ["condition", "values", "holds"],
+                [
+                    [
+                        "paper: σ2 < σ1",
+                        f"σ1 = {fmt(pc['sigma1'])}, σ2 = {fmt(pc['sigma2'])}, "
+                        f"σ3 = {fmt(pc['sigma3'])}",
+                        fmt(pc["holds"]),
+                    ],
+                    [
+                        "tight: λmin(K + Kᵀ) > −2",
+                        f"λmin(K + Kᵀ) = {fmt(tc['lambda_min_K_sym'])}",
+                        fmt(tc["holds"]),
+                    ],
+                    [
+                        "tight, on the chain: P = D⁻¹ ⊗ W verified",
+                        f"margin {fmt(tc['chain_margin'])}",
+                        fmt(tc["chain_verified"]),
+                    ],
+                ],
+                pc.get("note", ""),
+            )
+        )
+        sp = d["spectrum"]
+        slow = sp["slowest"]
+        ana = sp.get("analytic_slowest") or []
+        rows = [
+            [str(i + 1), fmt(slow[i]), fmt(ana[i]) if i < len(ana) else "—"]
+            for i in range(len(slow))
+        ]
+        out.append(
+            (
+                "Spectrum",
+                ["mode", "chain eigenvalue", "PDE eigenvalue −dμ²"],
+                rows,
+                f"Decay rate of the chain {fmt(sp['decay_rate'])} (PDE: "
+                f"{fmt(sp['analytic_decay_rate'])}); computed {sp['method']}.",
+            )
+        )
+        grows = []
+        for ch, g in d["gains"].items():
+            grows.append(
+                [
+                    ch,
+                    fmt(g["hinf"]),
+                    fmt(g["peak_frequency"]),
+                    fmt(g["upper_bound"]),
+                    g["status"],
+                    fmt(g["analytic"]),
+                ]
+            )
+        out.append(
+            (
+                "Gains (disturbance rejection)",
+                [
+                    "channel",
+                    "H∞ (chain)",
+                    "peak ω (rad/s)",
+                    "verified bound",
+                    "status",
+                    "PDE value",
+                ],
+                grows,
+                "H∞ from a frequency sweep with refinement (a lower bound); the verified bound "
+                "comes from the bounded-real LMI re-checked without the solver.",
+            )
+        )
+        lrows = [
+            [
+                c["kind"],
+                c["channel"] or "—",
+                c["structure"],
+                c["status"],
+                fmt(c["value"]),
+                fmt(c["solver_value"]),
+                fmt(c["margin"]),
+                c["reason"],
+            ]
+            for c in d["lmi"]
+        ]
+        out.append(
+            (
+                "LMI certificates",
+                [
+                    "kind",
+                    "channel",
+                    "P",
+                    "status",
+                    "verified value",
+                    "solver's raw value",
+                    "margin",
+                    "reason",
+                ],
+                lrows,
+                "The solver's raw value is shown for comparison only; it is never used as a bound.",
+            )
+        )
+        pb = d["paper_bounds"]
+        brows = []
+        for ch in d["gains"]:
+            b = pb.get(ch, {})
+            brows.append(
+                [
+                    ch,
+                    fmt(b.get("paper_formula_bound")),
+                    fmt(b.get("paper_V_bound")),
+                    fmt(b.get("D_inverse_V_bound")),
+                    fmt(b.get("lmi_optimal_bound")),
+                    fmt(b.get("hinf")),
+                ]
+            )
+        out.append(
+            (
+                "L2-gain bounds: the paper's against the LMI and the truth",
+                [
+                    "channel",
+                    "paper (15) + Lemma 1",
+                    "paper's V, best scale",
+                    "D⁻¹-weighted V",
+                    "LMI optimum (verified)",
+                    "H∞ (chain)",
+                ],
+                brows,
+                pb.get("note", ""),
+            )
+        )
+        out.append(
+            (
+                "The paper's claims",
+                ["claim", "holds", "evidence"],
+                [[c["claim"], fmt(c["holds"]), c["evidence"]] for c in d["theorems"]],
+                "",
+            )
+        )
+        conv = d.get("convergence") or []
+        if conv:
+            crows = [
+                [
+                    fmt(r["n_agents"]),
+                    fmt(r["decay_rate"]),
+                    fmt(r.get("decay_rate_order")),
+                    fmt(r["hinf_leader"]),
+                    fmt(r["hinf_formation"]),
+                    fmt(r.get("hinf_formation_order")),
+                ]
+                for r in conv
+            ]
+            last = conv[-1]
+            out.append(
+                (
+                    "Convergence in N (towards the PDE)",
+                    ["N", "decay rate", "order", "H∞ leader", "H∞ formation", "order"],
+                    crows,
+                    f"PDE values: decay rate {fmt(last['decay_rate_analytic'])}, H∞ leader "
+                    f"{fmt(last['hinf_leader_analytic'])}, H∞ formation "
+                    f"{fmt(last['hinf_formation_analytic'])}. Orders log₂(e_N/e_2N) near 2 support "
+                    "the continuum reading; they are not a certificate of the PDE.",
+                )
+            )
+        return out
+
+    def to_markdown(self, figure_dir: str = ".") -> str:
+        d = self.data
+        lines = [
+            f"# Certificate report: {d['scenario']['name']}",
+            "",
+            "## Verdict",
+            "",
+            d["verdict"],
+            "",
+        ]
+        for title, header, rows, text in self.sections():
+            lines += [f"## {title}", ""]
+            if text:
+                lines += [text, ""]
+            lines.append("| " + " | ".join(header) + " |")
+            lines.append("|" + "---|" * len(header))
+            for r in rows:
+                lines.append("| " + " | ".join(c.replace("|", "\\|") for c in r) + " |")
+            lines.append("")
+        if self.figures:
+            lines += ["## Figures", ""]
+            for name in self.figures:
+                lines += [f"![{name}]({figure_dir}/{name})", ""]
+        lines.append(f"_continuum_ctrl {__version__}_")
+        return "\n".join(lines) + "\n"
+
+    def to_html(self) -> str:
+        d = self.data
+        esc = html.escape
+        parts = [
+            "<!DOCTYPE html>",
+            '<html lang="en"><head><meta charset="utf-8">',
+            f"<title>Certificate report: {esc(d['scenario']['name'])}</title>",
+            f"<style>{_CSS}</style></head><body>",
+            f"<h1>Certificate report: {esc(d['scenario']['name'])}</h1>",
+            f'<section class="verdict" id="verdict"><h2>Verdict</h2><p>{esc(d["verdict"])}'
+            "</p></section>",
+        ]
+        for title, header, rows, text in self.sections():
+            parts.append(f"<section><h2>{esc(title)}</h2>")
+            if text:
+                parts.append(f"<p>{esc(text)}</p>")
+            parts.append(
+                "<table><thead><tr>"
+                + "".join(f"<th>{esc(h)}</th>" for h in header)
+                + "</tr></thead><tbody>"
+            )
+            for r in rows:
+                parts.append("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>")
+            parts.append("</tbody></table></section>")
+        if self.figures:
+            parts.append("<section><h2>Figures</h2>")
+            for name, png in self.figures.items():
+                b64 = base64.b64encode(png).decode("ascii")
+                parts.append(
+                    f'<figure><img alt="{esc(name)}" src="data:image/png;base64,{b64}">'
+                    f"<figcaption>{esc(name)}</figcaption></figure>"
+                )
+            parts.append("</section>")
+        parts.append(f"<footer>continuum_ctrl {esc(__version__)}</footer></body></html>")
+        return "\n".join(parts) + "\n"
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write report.html, report.md, certificate.json and the PNGs; return the paths."""
+        out = Path(out_dir)
+        if out.exists() and not out.is_dir():
+            raise ParameterError(f"`out_dir` {out} exists and is not a directory")
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for name, png in self.figures.items():
+            p = out / name
+            p.write_bytes(png)
+            written.append(p)
+        for name, text in (
+            ("report.md", self.to_markdown()),
+            ("report.html", self.to_html()),
+            (
+                "certificate.json",
+                json.dumps(self.data, indent=2, allow_nan=False, ensure_ascii=False) + "\n",
+            ),
+        ):
+            p = out / name
+            p.write_text(text, encoding="utf-8")
+            written.append(p)
+        return written
+
+
+_CSS = (
+    "body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:72rem;margin:2rem "
+    "auto;padding:0 1rem;color:#1a1a1a;line-height:1.45}h1{font-size:1.6rem}h2{font-size:1.2rem;"
+    "border-bottom:1px solid #ccc;padding-bottom:.2rem;margin-top:2rem}table{border-collapse:"
+    "collapse;width:100%;font-size:.9rem;margin:.5rem 0}th,td{border:1px solid #ccc;padding:"
+    ".3rem .5rem;text-align:left;vertical-align:top}th{background:#f2f2f2}.verdict{background:"
+    "#eef6ee;border-left:.4rem solid #3a7d3a;padding:.5rem 1rem}figure{margin:1rem 0}img{max-"
+    "width:100%;border:1px solid #ddd}figcaption{font-size:.85rem;color:#555}footer{margin-top:"
+    "3rem;font-size:.8rem;color:#777}"
+)
+
+
+def _png(fig: Any) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    return buf.getvalue()
+
+
+def build_report(
+    certificate: Certificate,
+    *,
+    convergence_sizes: Sequence[int] | None = CONVERGENCE_SIZES,
+    figures: bool = True,
+    progress: Progress | None = None,
+) -> Report:
+    """The report of a certificate: its JSON, a convergence study and the figures."""
+    from matplotlib.figure import Figure
+
+    from .plotting import (
+        plot_bode,
+        plot_convergence,
+        plot_errors,
+        plot_paths,
+        plot_spatiotemporal,
+    )
+
+    scenario = certificate.scenario
+    data = certificate.to_dict()
+    conv = convergence_table(scenario, convergence_sizes, progress) if convergence_sizes else []
+    data["convergence"] = conv
+    data = json.loads(json.dumps(data, allow_nan=False))  # exactly what the JSON file holds
+    report = Report(data)
+    if not figures:
+        return report
+    sim = certificate.simulation
+    if sim is not None:
+        for name, draw in (
+            ("simulation_x1.png", lambda ax: plot_spatiotemporal(sim, 0, ax=ax)),
+            ("simulation_x2.png", lambda ax: plot_spatiotemporal(sim, 1, ax=ax)),
+            ("simulation_paths.png", lambda ax: plot_paths(sim, ax=ax)),
+            ("simulation_errors.png", lambda ax: plot_errors(sim, ax=ax)),
+        ):
+            fig = Figure(figsize=(6.4, 4.8), layout="constrained")
+            proj = "3d" if "x" in name.split("_")[1][:2] else None
+            draw(fig.add_subplot(projection=proj))
+            report.figures[name] = _png(fig)
+    report.figures["bode.png"] = _png(plot_bode(scenario.network, scenario.n_agents))
+    if conv:
+        fig = Figure(figsize=(6.4, 4.8), layout="constrained")
+        plot_convergence(conv, ax=fig.add_subplot())
+        report.figures["convergence.png"] = _png(fig)
+    return report
