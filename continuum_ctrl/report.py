@@ -124,7 +124,7 @@ class Report:
                     ["K", fmt(sc["leader"]["K"])],
                     ["formation [[a1, a2], [a3, a4]]", fmt(sc["formation"]["coefficients"])],
                     ["anchor", fmt(sc["anchor"]["position"])],
-                    ["disturbance", fmt(sc["disturbance"])],
+                    ["disturbance", _describe_disturbance(sc["disturbance"])],
                     [
                         "simulation",
                         f"t ∈ [0, {fmt(sc['simulation']['t_final'])}], "
@@ -232,7 +232,7 @@ class Report:
                     "reason",
                 ],
                 lrows,
-                "The solver's raw value is shown for comparison only; it is never used as a bound.",
+                "The solver's raw value is shown for comparison only; it is never a bound.",
             )
         )
         pb = d["paper_bounds"]
@@ -396,6 +396,13 @@ _CSS = (
     "width:100%;border:1px solid #ddd}figcaption{font-size:.85rem;color:#555}footer{margin-top:"
     "3rem;font-size:.8rem;color:#777}"
 )
+
+
+def _describe_disturbance(spec: dict[str, Any]) -> str:
+    kind = spec.get("kind", "?")
+    rest = ", ".join(f"{k} = {fmt(v)}" for k, v in spec.items() if k != "kind")
+    names = {"paper": "paper: w = [exp(−t/2), 1/(2t + 1)]", "none": "none: w = 0"}
+    return names.get(kind, kind) + (f" ({rest})" if rest else "")
 
 
 def _png(fig: Any) -> bytes:

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import sys
 import tomllib
 from pathlib import Path
@@ -84,3 +85,37 @@ def test_paper_figures_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     for _, _, description in module.RUNS:
         assert description in out
     assert out.count("at t = 0") == 2 and out.count("at t = 40") == 2
+
+
+def test_disturbance_rejection_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``examples/disturbance_rejection.py`` prints H∞ per gain and writes the Bode figure.
+
+    Reference: for diagonal K the chain's leader-error H∞ is its DC gain max_j 1/(1 + k_j)
+    exactly (the chain's steady state is the straight line θ(I + K)⁻¹w̄).
+    """
+    module = _load_script("disturbance_rejection.py")
+    assert module.main(["--out", str(tmp_path), "--agents", "12"]) == 0
+    out = capsys.readouterr().out
+    assert (tmp_path / "bode.png").stat().st_size > 10_000
+    for k in module.GAINS:
+        assert f"{1.0 / (1.0 + min(k)):.6g}" in out
+
+
+@pytest.mark.parametrize(
+    ("name", "exit_status", "phrase"),
+    [
+        ("constant_disturbance.toml", 0, "Theorem 2 does not hold for this disturbance"),
+        ("unstable_gain.toml", 3, "unstable"),
+    ],
+)
+def test_certify_example_scenarios(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str, exit_status: int, phrase: str
+) -> None:
+    """The counterexample scenarios say what they are meant to show, with the right exit code."""
+    from continuum_ctrl import cli
+
+    target = tmp_path / "c.json"
+    assert cli.main(["certify", str(EXAMPLES / name), "--json", str(target), "--quiet"]) == (
+        exit_status
+    )
+    assert phrase in json.loads(target.read_text())["verdict"]
