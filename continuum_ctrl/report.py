@@ -293,8 +293,8 @@ class Report:
                     crows,
                     f"PDE values: decay rate {fmt(last['decay_rate_analytic'])}, H∞ leader "
                     f"{fmt(last['hinf_leader_analytic'])}, H∞ formation "
-                    f"{fmt(last['hinf_formation_analytic'])}. Orders log₂(e_N/e_2N) near 2 support "
-                    "the continuum reading; they are not a certificate of the PDE.",
+                    f"{fmt(last['hinf_formation_analytic'])}. Orders log₂(e_N/e_2N) near 2 "
+                    "support the continuum reading; they are not a certificate of the PDE.",
                 )
             )
         return out
