@@ -281,71 +281,37 @@ def _certificate(
     solver: str,
     run: Any,
 ) -> LMICertificate:
-    cp, missing = _import_cvxpy(solver)
-    if cp is None:
+    def unproved(
+        status: str, reason: str, solver_status: str | None, seconds: float
+    ) -> LMICertificate:
         return LMICertificate(
             kind,
             channel,
             structure,
-            "inconclusive",
-            str(missing),
+            status,
+            reason,
             None,
             None,
             None,
             solver,
-            None,
-            0.0,
+            solver_status,
+            seconds,
             n_agents,
         )
+
+    cp, missing = _import_cvxpy(solver)
+    if cp is None:
+        return unproved("inconclusive", str(missing), None, 0.0)
     problem, p_full, raw_value, verify = run(cp)
     status, message, seconds = _solve(problem, solver)
     if status is None:
-        return LMICertificate(
-            kind,
-            channel,
-            structure,
-            "inconclusive",
-            message,
-            None,
-            None,
-            None,
-            solver,
-            None,
-            seconds,
-            n_agents,
-        )
+        return unproved("inconclusive", message, None, seconds)
     final = _status_from_solver(status)
     if final is not None:
-        return LMICertificate(
-            kind,
-            channel,
-            structure,
-            final[0],
-            final[1],
-            None,
-            None,
-            None,
-            solver,
-            status,
-            seconds,
-            n_agents,
-        )
+        return unproved(final[0], final[1], status, seconds)
     p_val = p_full()
     if p_val is None or not np.all(np.isfinite(p_val)):
-        return LMICertificate(
-            kind,
-            channel,
-            structure,
-            "inconclusive",
-            "the solver returned no usable P",
-            None,
-            None,
-            None,
-            solver,
-            status,
-            seconds,
-            n_agents,
-        )
+        return unproved("inconclusive", "the solver returned no usable P", status, seconds)
     check = verify(p_val)
     raw = raw_value()
     state = "verified" if check.ok else "inconclusive"
