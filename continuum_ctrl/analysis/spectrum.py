@@ -127,12 +127,36 @@ def closed_loop_spectrum(
 
 
 def _shift_invert(a: Any, k: int) -> NDArray[np.complex128]:
-    """Eigenvalues nearest 0 (the slowest modes) by ARPACK in shift-invert mode."""
+    """The slowest modes (nearest 0) and the rightmost ones, by ARPACK in shift-invert mode.
+
+    Eigenvalues nearest 0 are the slowest decaying modes of a stable chain, but an unstable
+    leader gain can put an eigenvalue far to the right of 0 (k < −1 large: about +dk²),
+    which the search around 0 misses. A second search around σ₊, an upper bound on every
+    real part (Gershgorin: max_i a_ii + Σ_j≠i |a_ij|, plus a margin), returns the
+    eigenvalues nearest σ₊ — for a real spectrum (symmetric K) exactly the rightmost ones.
+    Both sets are returned.
+    """
+    csc = a.tocsc()
+    diag = a.diagonal()
+    radius = np.asarray(abs(a).sum(axis=1)).ravel() - np.abs(diag)
+    upper = float(np.max(diag + radius))
+    scale = float(np.abs(diag).max())
+    found = [_arpack(csc, k, (0.0, 1e-9 * scale, -1e-6 * scale))]
+    if upper > -1e-12 * scale:  # some eigenvalue could be unstable: look at the right end
+        sigma = upper + 1e-3 * max(abs(upper), 1e-9 * scale) + 1e-12
+        right = _arpack(csc, min(k, 6), (sigma, 1.01 * sigma + 1e-9 * scale))
+        # keep only the eigenvalues the search around 0 did not already find
+        tol = 1e-8 * np.maximum(np.abs(right), 1e-12 * scale)
+        new = [z for z, t in zip(right, tol, strict=True) if np.min(np.abs(found[0] - z)) > t]
+        found.append(np.asarray(new, dtype=complex))
+    return np.concatenate(found)
+
+
+def _arpack(csc: Any, k: int, shifts: tuple[float, ...]) -> NDArray[np.complex128]:
     last: Exception | None = None
-    scale = float(abs(a.diagonal()).max())
-    for sigma in (0.0, 1e-9 * scale, -1e-6 * scale):
+    for sigma in shifts:
         try:
-            vals = spla.eigs(a.tocsc(), k=k, sigma=sigma, which="LM", return_eigenvectors=False)
+            vals = spla.eigs(csc, k=k, sigma=sigma, which="LM", return_eigenvectors=False)
             return np.asarray(vals, dtype=complex)
         except (RuntimeError, spla.ArpackNoConvergence) as exc:  # singular shift, no convergence
             last = exc
