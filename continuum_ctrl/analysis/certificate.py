@@ -116,6 +116,7 @@ class Certificate:
                 "upper_bound": cert.value if verified and cert is not None else None,
                 "status": status,
                 "analytic": g.analytic,
+                "analytic_status": _analytic_status(g.analytic),
                 "reason": None if cert is None else cert.reason,
                 "scope": f"chain of N = {n} agents (analytic: PDE limit)",
             }
@@ -147,6 +148,13 @@ class Certificate:
                 "theorems": [c.to_dict() for c in self.theorems],
             }
         )
+
+
+def _analytic_status(x: float | None) -> str:
+    """'known', 'unbounded' (the PDE loop is unstable) or 'unknown' (no closed form)."""
+    if x is None:
+        return "unknown"
+    return "known" if np.isfinite(x) else "unbounded"
 
 
 def _fmt(x: float | None) -> str:

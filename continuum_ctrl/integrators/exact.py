@@ -12,7 +12,9 @@ interpolating v at the (interior) Chebyshev points,
 is exact, and all :math:`\Gamma_j` come from one exponential of the block matrix
 ``[[AΔ, GΔ, 0, …], [0, 0, I, …], …]`` (Van Loan's construction). With p ≥ 1 this is exact
 for piecewise-linear (sampled) inputs, as ``control.forced_response`` assumes; for a smooth
-v the interpolation error is :math:`O(\Delta^{p+1} \|v^{(p+1)}\|)`.
+v the interpolation error is :math:`O(\Delta^{p+1} \|v^{(p+1)}\|)`, and intervals are halved
+until the interpolant matches v to ``rtol`` at check points (:meth:`ExactIntegrator.refine`),
+so a coarse output grid does not coarsen the input.
 """
 
 from __future__ import annotations
@@ -28,7 +30,10 @@ from numpy.typing import NDArray
 from .._validate import as_int
 from .base import InputFunction, IntegrationStats, LinearIntegrator
 
-__all__ = ["ExactIntegrator"]
+__all__ = ["MAX_HALVINGS", "ExactIntegrator"]
+
+MAX_HALVINGS = 20
+"""Most times an output interval is halved to resolve the disturbance."""
 
 FloatArray = NDArray[np.float64]
 
@@ -75,6 +80,41 @@ class ExactIntegrator(LinearIntegrator):
             gam[:, j * m : (j + 1) * m] *= factorial(j)
         return phi, gam
 
+    def refine(self, grid: FloatArray, inputs: InputFunction) -> FloatArray:
+        """Split intervals until the degree-p interpolant of v matches v to ``rtol``.
+
+        On each interval the interpolant is compared with v at 2p + 1 interior check points;
+        an interval whose largest deviation exceeds ``rtol · max|v|`` is halved, at most
+        :data:`MAX_HALVINGS` times. The grid's own points are kept exactly.
+        """
+        p = self.degree
+        checks = (np.arange(1, 2 * p + 2) / (2 * p + 2))[None, :]
+        vander_c = np.vander(checks.ravel(), p + 1, increasing=True)  # (c, p+1)
+        a, b = grid[:-1].copy(), grid[1:].copy()
+        done_a: list[FloatArray] = []
+        scale = None
+        for _ in range(MAX_HALVINGS + 1):
+            if a.size == 0:
+                break
+            d = b - a
+            tn = (a[:, None] + d[:, None] * self.nodes[None, :]).ravel()
+            tc = (a[:, None] + d[:, None] * checks).ravel()
+            m = self.G.shape[1]
+            vn = np.asarray(inputs(tn), dtype=float).reshape(a.size, p + 1, m)
+            vc = np.asarray(inputs(tc), dtype=float).reshape(a.size, checks.size, m)
+            if scale is None:
+                scale = max(float(np.abs(vn).max()), 1e-300)
+            coef = np.einsum("jl,klm->kjm", self.vinv, vn)
+            approx = np.einsum("cj,kjm->kcm", vander_c, coef)
+            err = np.abs(approx - vc).max(axis=(1, 2))
+            bad = err > self.rtol * scale
+            done_a.append(a[~bad])
+            mid = 0.5 * (a[bad] + b[bad])
+            a = np.concatenate([a[bad], mid])
+            b = np.concatenate([mid, b[bad]])
+        done_a.append(a)  # whatever is left after the last halving
+        return np.union1d(grid, np.concatenate(done_a))
+
     def _run(
         self,
         y0: FloatArray,
@@ -87,11 +127,14 @@ class ExactIntegrator(LinearIntegrator):
         record(0, y0)
         if grid.size == 1:
             return stats
-        deltas = np.diff(grid)
+        fine = self.refine(grid, inputs)
+        output_at = np.full(fine.size, -1, dtype=np.intp)
+        output_at[np.searchsorted(fine, grid)] = np.arange(grid.size)
+        deltas = np.diff(fine)
         m = self.G.shape[1]
         p = self.degree
         # one evaluation of v at every interpolation node of every interval
-        tnodes = (grid[:-1, None] + deltas[:, None] * self.nodes[None, :]).ravel()
+        tnodes = (fine[:-1, None] + deltas[:, None] * self.nodes[None, :]).ravel()
         vals = np.asarray(inputs(tnodes), dtype=float).reshape(deltas.size, p + 1, m)
         coeffs = np.einsum("jl,klm->kjm", self.vinv, vals).reshape(deltas.size, (p + 1) * m)
         # group equal step lengths (np.linspace grids differ only by rounding)
@@ -106,6 +149,8 @@ class ExactIntegrator(LinearIntegrator):
             phi, gam = cache[int(key)]
             y = phi @ y + gam @ coeffs[k]
             stats.n_steps += 1
-            record(k + 1, y)
-        stats.message = f"exact exponential steps, input degree {p}"
+            if output_at[k + 1] >= 0:
+                record(int(output_at[k + 1]), y)
+        stats.message = f"exact exponential steps, input degree {p}, rtol {self.rtol:g}"
+        stats.extra["substeps"] = int(fine.size - grid.size)
         return stats
