@@ -26,7 +26,7 @@ lint: $(VENV)/.dev-installed
 	$(VENV)/bin/mypy
 
 pytest: $(VENV)/.dev-installed
-	MPLBACKEND=Agg OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q
+	MPLBACKEND=Agg OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(PY) -m pytest -q
 
 test: lint pytest
 

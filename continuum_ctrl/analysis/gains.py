@@ -87,7 +87,9 @@ class _Evaluator:
 
     def response(self, omega: float) -> NDArray[np.complex128]:
         solve = self.factory.factor(complex(0.0, omega) if omega != 0.0 else 0.0)
-        x = np.column_stack([solve(self.B[:, j]) for j in range(self.B.shape[1])])
+        x = np.asarray(solve(self.B))  # both input columns in one LAPACK call
+        if x.ndim == 1:
+            x = x[:, None]
         self.count += 1
         return np.asarray(self.C @ x, dtype=complex)
 
