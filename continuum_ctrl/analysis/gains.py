@@ -82,12 +82,13 @@ class _Evaluator:
         self.factory = ShiftedSolverFactory(op.A)
         perm = self.factory.perm
         self.B = op.B[perm]
+        self._B_complex = np.asfortranarray(self.B, dtype=complex)  # no copy per solve
         self.C = op.C.tocsc()[:, perm]
         self.count = 0
 
     def response(self, omega: float) -> NDArray[np.complex128]:
         solve = self.factory.factor(complex(0.0, omega) if omega != 0.0 else 0.0)
-        x = np.asarray(solve(self.B))  # both input columns in one LAPACK call
+        x = np.asarray(solve(self._B_complex if omega != 0.0 else self.B))  # one LAPACK call
         if x.ndim == 1:
             x = x[:, None]
         self.count += 1
@@ -192,16 +193,28 @@ def hinf_norm(
     Parameters
     ----------
     decay_rate : float, optional
-        The closed loop's decay rate if already known (else computed).
+        The closed loop's decay rate if already known. Else it is estimated in O(N) from
+        the natural functional D⁻¹ ⊗ W when that proves stability
+        (:func:`continuum_ctrl.analysis.large.natural_decay_estimate`: a lower bound of
+        the decay rate, exact for symmetric K), and from the slowest eigenvalues otherwise.
+        It only sets the sweep's lowest frequency and decides "unbounded".
     points : int
         Sweep points per run (logarithmic, plus ω = 0).
-    """
-    from .spectrum import closed_loop_spectrum
 
+    Notes
+    -----
+    Cost: at most ``points`` + 1 + about 10–30 banded complex factorisations of size 2N
+    (the sweep stops where a resolvent bound proves every higher frequency below the best
+    sample, see :func:`_high_frequency_bound`). The
+    refinement is a bounded Brent search between the best sample's neighbours to 1e-6 of
+    that bracket (σ_max is flat to second order at an interior peak). When ω = 0 is the
+    best sample the bracket [0, ω₁] lies a thousand times below the slowest decay rate,
+    where σ_max is flat to O((ω₁/α)²) ≈ 1e-6, and 1e-2 of it suffices.
+    """
     op = channel_operator(network, n_agents, channel)
     analytic = analytic_gain(network, channel)
     if decay_rate is None:
-        decay_rate = closed_loop_spectrum(network, n_agents).decay_rate
+        decay_rate = _decay_rate(network, op.n_agents)
     if not decay_rate > 0.0:
         return GainResult(channel, float("inf"), None, analytic, "unbounded", 0, op.n_agents)
     ev = _Evaluator(op)
@@ -209,7 +222,15 @@ def hinf_norm(
     fastest = float(abs(op.A).sum(axis=1).max())  # Gershgorin bound on |λ|
     lo = max(1e-3 * decay_rate, 1e-12)
     grid = np.concatenate([[0.0], np.geomspace(lo, 10.0 * fastest, points)])
-    vals = np.array([ev.sigma_max(float(w)) for w in grid])
+    ceiling = _high_frequency_bound(network, op)
+    vals = np.zeros(grid.size)
+    for j, w in enumerate(grid):
+        if j > 1 and ceiling(float(w)) < 0.5 * vals[:j].max():
+            grid = grid[: j + 1]  # every later sample is provably below the best one
+            vals = vals[: j + 1]
+            vals[j] = ev.sigma_max(float(w))
+            break
+        vals[j] = ev.sigma_max(float(w))
     i = int(np.argmax(vals))
     best_w, best = float(grid[i]), float(vals[i])
     left = grid[max(i - 1, 0)]
@@ -219,8 +240,55 @@ def hinf_norm(
             lambda w: -ev.sigma_max(float(w)),
             bounds=(float(left), float(right)),
             method="bounded",
-            options={"xatol": 1e-10 * max(float(right), 1e-300)},
+            options={"xatol": (1e-2 if i == 0 else 1e-6) * max(float(right - left), 1e-300)},
         )
         if -res.fun > best:
             best, best_w = float(-res.fun), float(res.x)
     return GainResult(channel, best, best_w, analytic, "finite", ev.count, op.n_agents)
+
+
+def _high_frequency_bound(network: FormationNetwork, op: ChannelOperator) -> Any:
+    r"""ω ↦ an upper bound of σ_max(H(jω)) that decays like 1/ω (inf where it does not apply).
+
+    In the norm of :math:`P_0 = D^{-1} \otimes W` the numerical range of A has imaginary
+    parts within ±ν, :math:`\nu = \tfrac1h \|D^{1/2}(K - K^T)D^{1/2}\|_2`, because the
+    skew part of :math:`P_0A = I \otimes WL - K \otimes e_Ne_N^T` is
+    :math:`-\tfrac12(K - K^T) \otimes e_Ne_N^T` (:mod:`.large`). Hence for ω > ν,
+    :math:`\|(j\omega - A)^{-1}\|_{P_0} \le 1/(\omega - \nu)` and
+    :math:`\sigma_{\max}(H(j\omega)) \le \|C\|_{P_0 \to 2}\|B\|_{2 \to P_0}/(\omega - \nu)`
+    with :math:`\|B\|^2 = \lambda_{\max}(B^TP_0B) = \tfrac2h\lambda_{\max}(D)`,
+    :math:`\|C_{\mathrm{leader}}\|^2 = \lambda_{\max}(C P_0^{-1} C^T) = \tfrac2h\lambda_{\max}(D)`
+    and :math:`\|C_z\|^2 = \lambda_{\max}(D)`. The sweep stops once this bound is below
+    half of the best sample (it cannot hold the maximum beyond that point).
+    """
+    n = op.n_agents
+    d = network.diffusion
+    vals, vecs = np.linalg.eigh(d)
+    d_half = (vecs * np.sqrt(vals)) @ vecs.T
+    k = network.gain
+    nu = float(n * np.linalg.norm(d_half @ (k - k.T) @ d_half, 2))
+    d_max = float(vals.max())
+    b_norm = np.sqrt(2.0 * n * d_max)
+    c_norm = b_norm if op.name == "w->leader_error" else np.sqrt(d_max)
+    const = float(b_norm * c_norm)
+
+    def bound(omega: float) -> float:
+        return const / (omega - nu) if omega > 2.0 * nu else float("inf")
+
+    return bound
+
+
+_SPECTRUM_DENSE_MAX_STATES = 400
+"""Beyond this many states the fallback decay rate uses shift-invert, not dense eig."""
+
+
+def _decay_rate(network: FormationNetwork, n_agents: int) -> float:
+    """The decay rate for :func:`hinf_norm`: natural functional first, else the spectrum."""
+    from .large import natural_decay_estimate
+    from .spectrum import closed_loop_spectrum
+
+    est = natural_decay_estimate(network, n_agents)
+    if est is not None and est > 0.0:
+        return est
+    method = "auto" if 2 * n_agents <= _SPECTRUM_DENSE_MAX_STATES else "shift-invert"
+    return closed_loop_spectrum(network, n_agents, method=method).decay_rate
