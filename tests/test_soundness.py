@@ -332,8 +332,12 @@ def candidate_p(draw: st.DrawFn) -> tuple[Case, np.ndarray]:
     g = rng.standard_normal((n, n))
     q = g @ g.T + n * np.eye(n)
     try:
-        p = la.solve_continuous_lyapunov(tr.A.T, -q)
-    except (la.LinAlgError, ValueError):
+        # near a marginal A (eigenvalue pair summing to ~0) scipy perturbs the problem and
+        # warns; the perturbed P is just another candidate a wrong solver might return
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p = la.solve_continuous_lyapunov(tr.A.T, -q)
+    except (la.LinAlgError, ValueError, FloatingPointError):
         p = np.eye(n)
     if not np.all(np.isfinite(p)):
         p = np.eye(n)
@@ -368,12 +372,6 @@ def test_verify_lyapunov_is_sound_for_any_p(cp: tuple[Case, np.ndarray]) -> None
         assert check.reason
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG continuum_ctrl/analysis/lmi.py verify_bounded_real: P ≻ 0 is never checked, "
-    "so an indefinite P 'proves' a finite γ for an unstable loop (K = diag(-3, -3), N = 4: "
-    "γ ≈ 1.41 reported verified, true gain infinite)",
-)
 @PROPERTY
 @given(cp=candidate_p())
 @example(cp=(_UNSTABLE_P_CASE, _unstable_p()))
@@ -423,15 +421,6 @@ def test_truth_matches_the_analytic_dc_gain() -> None:
     assert truth(d, k, 7).clearly_stable
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, cc.errors.ContinuumCtrlError, np.linalg.LinAlgError),
-    reason="BUG continuum_ctrl/analysis/spectrum.py SpectrumResult.stable is decay_rate > 0 "
-    "with no rounding band: a marginal loop (K = diag(-1, 5): eigenvalue exactly 0, computed "
-    "as -6.5e-17) counts as stable; then hinf_norm's ω = 0 factorisation raises "
-    "SimulationError (D = diag(0.1, 0.01), N = 5; the CLI calls it bad input, exit 2) or "
-    "certificate._theorem2 solves with the singular I + K (LinAlgError traceback, exit 1)",
-)
 @pytest.mark.parametrize(
     ("d", "n"), [(np.diag([0.1, 0.01]), 5), (np.diag([0.015, 0.015]), 10)], ids=["lu", "solve"]
 )
@@ -451,14 +440,6 @@ def test_marginal_loop_is_not_certified_and_does_not_crash(d: np.ndarray, n: int
         assert data["gains"][ch]["status"] != "verified"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=FloatingPointError,
-    reason="BUG continuum_ctrl/analysis/paper.py functional_gain_bound (line ~231): the "
-    "bounded minimize_scalar is bracketed next to grid points where γ(c) = inf, so scipy "
-    "computes inf − inf (RuntimeWarning 'invalid value' in production: the CLI prints it "
-    "as warning lines; FloatingPointError under the test suite's strict errstate)",
-)
 def test_functional_gain_bound_keeps_away_from_inf() -> None:
     """K = 0, D = diag(1, 0.01), N = 2: certify() must not do NaN arithmetic anywhere."""
     net = cc.FormationNetwork(np.diag([1.0, 0.01]), np.zeros((2, 2)))

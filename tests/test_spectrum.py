@@ -244,3 +244,22 @@ def test_spectrum_method_refused() -> None:
     """An unknown ``method`` is refused naming the argument. Reference: STYLE.md §6."""
     with refused(ParameterError, "`method`", "'eig'"):
         closed_loop_spectrum(FormationNetwork((D_PAPER, D_PAPER), (5.0, 8.0)), 10, method="eig")
+
+
+@pytest.mark.parametrize(
+    ("k1", "state"), [(5.0, "stable"), (-1.0, "marginal"), (-2.0, "unstable")]
+)
+def test_stability_is_decided_outside_the_rounding_band(k1: float, state: str) -> None:
+    """k = −1 is the stability limit: the chain has the straight-line equilibrium y = θc,
+    (I + K)c = 0 (DESIGN §2), so the eigenvalue 0 exactly, computed as ±1e-16 — neither
+    stable nor unstable in floating point. k = −2 is unstable (Robin root tanh μ = μ/2
+    gives λ = dμ² > 0), k = 5 stable."""
+    net = FormationNetwork(np.diag([0.1, 0.01]), np.diag([k1, 5.0]))
+    spec = closed_loop_spectrum(net, 5)
+    assert (spec.stable, spec.marginal, spec.unstable) == (
+        state == "stable",
+        state == "marginal",
+        state == "unstable",
+    )
+    assert 0.0 < spec.rounding < 1e-10
+    assert spec.to_dict()["marginal"] is (state == "marginal")

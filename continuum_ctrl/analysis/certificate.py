@@ -220,21 +220,32 @@ def certify(
     spectrum = closed_loop_spectrum(net, n)
     pc = paper_condition(net)
     tc = tight_condition(net, n) if n <= DENSE_CHECK_MAX_AGENTS else tight_condition(net, 2)
-    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=spectrum.decay_rate) for ch in CHANNELS}
+    # a loop that is not exponentially stable beyond rounding has no finite gain to compute
+    rate = spectrum.decay_rate if spectrum.stable else min(spectrum.decay_rate, 0.0)
+    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=rate) for ch in CHANNELS}
 
     lmis: list[LMICertificate] = []
     bounds: dict[str, LMICertificate | None] = {}
     if not spectrum.stable:
         lam = spectrum.eigenvalues[0]
-        why = (
-            f"the closed loop has the eigenvalue {lam.real:.6g}"
-            f"{'' if abs(lam.imag) < 1e-12 else f' + {lam.imag:.3g}i'} with Re ≥ 0, so no "
-            "P ≻ 0 with AᵀP + PA ≺ 0 exists (dense eigenvalue computation)"
-        )
-        lyap = _skipped("lyapunov", None, struct, n, why, "failed")
+        ev = f"{lam.real:.6g}{'' if abs(lam.imag) < 1e-12 else f' + {lam.imag:.3g}i'}"
+        if spectrum.unstable:
+            why = (
+                f"the closed loop has the eigenvalue {ev} with Re > 0, so no P ≻ 0 with "
+                f"AᵀP + PA ≺ 0 exists ({spectrum.method} eigenvalue computation)"
+            )
+            status = "failed"
+        else:
+            why = (
+                f"the slowest eigenvalue {ev} has a real part within the rounding band "
+                f"±{spectrum.rounding:.3g} of 0: exponential stability is not decided in "
+                "floating point (a marginal loop), so nothing is certified"
+            )
+            status = "inconclusive"
+        lyap = _skipped("lyapunov", None, struct, n, why, status)
         lmis.append(lyap)
         for ch in CHANNELS:
-            cert = _skipped("bounded_real", ch, struct, n, why, "failed")
+            cert = _skipped("bounded_real", ch, struct, n, why, status)
             lmis.append(cert)
             bounds[ch] = cert
     elif n > LMI_MAX_AGENTS:
@@ -286,7 +297,8 @@ def _stability(
     spec: SpectrumResult, lyap: LMICertificate, tc: TightCondition, n: int
 ) -> StabilityCertificate:
     if not spec.stable:
-        return StabilityCertificate("failed", "spectrum", None, lyap.reason, n)
+        status = "failed" if spec.unstable else "inconclusive"
+        return StabilityCertificate(status, "spectrum", None, lyap.reason, n)
     if lyap.verified:
         return StabilityCertificate(
             "verified",
@@ -417,7 +429,8 @@ def _theorem2(
     w = scenario.disturbance
     final = "" if sim is None else f"; simulated ‖y(T)‖ = {sim.formation_error[-1]:.4g}"
     if not spec.stable:
-        return Claim(claim, False, f"{cond}; the closed loop is unstable{final}")
+        state = "unstable" if spec.unstable else "not exponentially stable (marginal)"
+        return Claim(claim, False, f"{cond}; the closed loop is {state}{final}")
     limit = w.limit()
     if limit is not None:
         steady = np.linalg.solve(np.eye(2) + net.gain, limit)

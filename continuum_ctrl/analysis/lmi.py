@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -193,6 +194,11 @@ def verify_bounded_real(A: Any, B: FloatArray, C: Any, P: FloatArray) -> Verific
     p = _sym(np.asarray(P, dtype=float))
     if not np.all(np.isfinite(p)):
         return Verification(False, None, None, "P has non-finite entries")
+    # Without P ≻ 0 the block inequality proves nothing: an indefinite P satisfies it for
+    # unstable loops too.
+    ok_p, _ = _negdef_margin(-p)
+    if not ok_p:
+        return Verification(False, None, None, "P is not positive definite beyond rounding")
     q = _sym(a.T @ p + p @ a + c.T @ c)
     ok_q, _ = _negdef_margin(q)
     if not ok_q:
@@ -242,7 +248,10 @@ def _solve(problem: Any, solver: str) -> tuple[str | None, str, float]:
 
     t0 = time.perf_counter()
     try:
-        problem.solve(solver=getattr(cp, solver), verbose=False)
+        with warnings.catch_warnings():
+            # "Solution may be inaccurate": the status says so and verification decides
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            problem.solve(solver=getattr(cp, solver), verbose=False)
     except cp.error.SolverError as exc:
         return None, f"solver error: {exc}", time.perf_counter() - t0
     except Exception as exc:  # a solver crash must not become "verified"

@@ -228,8 +228,16 @@ def functional_gain_bound(
         return None
     i = int(np.argmin(vals))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    res = minimize_scalar(gamma, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
-    best = min(float(vals[i]), float(res.fun))
+    # Brent's parabolic steps subtract function values: an unproved scale (γ = inf) next to
+    # the bracket would make inf − inf. Inside the search it counts as a finite value above
+    # every proved γ, so it is never chosen.
+    cap = 2.0 * float(vals[np.isfinite(vals)].max()) + 1.0
+
+    def capped(logc: float) -> float:
+        return min(gamma(logc), cap)
+
+    res = minimize_scalar(capped, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    best = min(float(vals[i]), float(res.fun) if res.fun < cap else np.inf)
     return best if np.isfinite(best) else None
 
 

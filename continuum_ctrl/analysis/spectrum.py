@@ -21,6 +21,10 @@ from ..errors import ParameterError
 from ..model import FormationNetwork
 from .robin import robin_eigenvalues
 
+EPS = float(np.finfo(float).eps)
+ROUNDING_FACTOR = 100.0
+"""Safety factor of the rounding band on computed real parts (as in :mod:`.lmi`)."""
+
 __all__ = ["DENSE_MAX_STATES", "SpectrumResult", "analytic_eigenvalues", "closed_loop_spectrum"]
 
 DENSE_MAX_STATES = 2000
@@ -43,6 +47,12 @@ class SpectrumResult:
     method : str
         "dense" or "shift-invert".
     n_agents : int
+    rounding : float
+        The rounding band of the computed real parts, ``ROUNDING_FACTOR · 2N · ε · ‖A‖₁``
+        (the backward error of the eigenvalue solver, before non-normal amplification).
+        A decay rate inside (−rounding, rounding] is not decided in floating point: such
+        a loop is neither :attr:`stable` nor :attr:`unstable` (e.g. k = −1, where the
+        chain has the eigenvalue 0 exactly).
     """
 
     eigenvalues: NDArray[np.complex128]
@@ -51,11 +61,22 @@ class SpectrumResult:
     analytic_decay_rate: float | None
     method: str
     n_agents: int
+    rounding: float = 0.0
 
     @property
     def stable(self) -> bool:
-        """Exponentially stable chain (every eigenvalue in the open left half-plane)."""
-        return self.decay_rate > 0.0
+        """Exponentially stable chain: every eigenvalue left of −rounding."""
+        return self.decay_rate > self.rounding
+
+    @property
+    def unstable(self) -> bool:
+        """An eigenvalue right of +rounding: the chain is unstable beyond doubt."""
+        return self.decay_rate < -self.rounding
+
+    @property
+    def marginal(self) -> bool:
+        """The slowest real part is zero within rounding: neither stable nor unstable."""
+        return not (self.stable or self.unstable)
 
     def to_dict(self, count: int = 6) -> dict[str, Any]:
         slow = self.eigenvalues[:count]
@@ -65,6 +86,8 @@ class SpectrumResult:
             "decay_rate": self.decay_rate,
             "analytic_decay_rate": self.analytic_decay_rate,
             "stable": self.stable,
+            "marginal": self.marginal,
+            "rounding": self.rounding,
             "slowest": [_complex_json(z) for z in slow],
             "analytic_slowest": None if self.analytic is None else self.analytic[:count].tolist(),
         }
@@ -123,6 +146,7 @@ def closed_loop_spectrum(
         analytic_decay_rate=None if analytic is None else float(-analytic.max()),
         method=method,
         n_agents=ops.chain.n_agents,
+        rounding=ROUNDING_FACTOR * n * EPS * float(abs(a).sum(axis=1).max()),
     )
 
 
