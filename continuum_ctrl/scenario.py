@@ -59,7 +59,7 @@ from .plant import (
     interconnected_closed_loop,
     open_loop,
 )
-from .simulate import SimulationResult, gaussian_positions, simulate
+from .simulate import MAX_RESULT_BYTES, SimulationResult, gaussian_positions, simulate
 
 if TYPE_CHECKING:
     import control
@@ -87,6 +87,11 @@ _SCHEMA: dict[str, dict[str, Any]] = {
 _DISTURBANCE_KEYS = {"kind", "value", "time", "amplitude", "frequency", "phase"}
 _INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation": set()}
 SCHEMES = ("chain",)
+
+MAX_T_FINAL = 1e12
+"""Largest ``simulation.t_final``: far beyond the settling times of practical scenarios
+(the paper's settles in about 40 time units), and small enough that a float64 output grid
+and its figures keep their resolution."""
 
 
 def _suggest(key: object, options: list[str]) -> str:
@@ -191,6 +196,12 @@ class Scenario:
                 f"`disturbance` must be a Disturbance, got {type(self.disturbance).__name__}"
             )
         object.__setattr__(self, "t_final", as_positive_float("t_final", self.t_final))
+        if self.t_final > MAX_T_FINAL:
+            raise ParameterError(
+                f"`t_final` must be at most {MAX_T_FINAL:g} (model time units), got "
+                f"{self.t_final:g}: beyond that the output grid and its figures lose "
+                "float64 resolution"
+            )
         object.__setattr__(self, "samples", as_int("samples", self.samples, minimum=2))
         if self.scheme not in SCHEMES:
             raise ParameterError(f"`scheme` must be one of {list(SCHEMES)}, got {self.scheme!r}")
@@ -312,7 +323,30 @@ class Scenario:
     @property
     def time(self) -> FloatArray:
         """Output times linspace(0, t_final, samples)."""
+        self.check_simulation_size()
         return np.linspace(0.0, self.t_final, self.samples)
+
+    @property
+    def result_bytes(self) -> int:
+        """Memory the simulation result's positions need: samples × N × 2 float64."""
+        return self.samples * self.n_agents * 2 * 8
+
+    def check_simulation_size(self, max_result_bytes: int = MAX_RESULT_BYTES) -> None:
+        """Refuse, before any work, a simulation whose result would not fit.
+
+        Raises
+        ------
+        ParameterError
+            Naming ``simulation.samples`` and ``network.n_agents`` with the estimate.
+        """
+        need = self.result_bytes
+        if need > max_result_bytes:
+            raise ParameterError(
+                f"storing {self.samples} samples (`simulation.samples`) of {self.n_agents} "
+                f"agents (`network.n_agents`) needs {need / 2**30:.3g} GiB, above the "
+                f"{max_result_bytes / 2**30:.3g} GiB limit; use fewer `simulation.samples` "
+                "or agents"
+            )
 
     def sparse_plant(
         self, *, outputs: tuple[str, ...] = ("leader_error", "z")
@@ -357,6 +391,8 @@ class Scenario:
 
     def simulate(self, **options: Any) -> SimulationResult:
         """Simulate the chain; keywords override ``time``, ``x0``, ``method``, ``rtol``…"""
+        if "time" not in options:
+            self.check_simulation_size(options.get("max_result_bytes", MAX_RESULT_BYTES))
         self.network.check_anchor()
         kwargs: dict[str, Any] = {
             "x0": self.initial_positions(),

@@ -37,7 +37,7 @@ from .disturbances import (
     SampledDisturbance,
     evaluate_disturbance,
 )
-from .errors import ParameterError
+from .errors import ParameterError, SimulationError
 from .integrators import METHODS, IntegrationStats, LinearIntegrator
 from .model import FormationNetwork
 
@@ -282,6 +282,12 @@ def simulate(
     wts = chain.weights
 
     def record(k: int, y: FloatArray) -> None:
+        if not np.isfinite(y).all():  # never hand back a silent NaN or inf
+            raise SimulationError(
+                f"{cls.name}: the state is not finite at t = {t[k]:.6g}; the time span or "
+                "the step is beyond what float64 resolves (try method='radau' or a shorter "
+                "`time`)"
+            )
         err = ops.split(y)
         positions[k] = err + target
         leader[k] = err[-1]

@@ -29,7 +29,11 @@ from continuum_ctrl import (
     FormationNetwork,
     FormationWarning,
     NoDisturbance,
+    PaperDisturbance,
+    ParameterError,
     Scenario,
+    SimulationError,
+    SineDisturbance,
     StepDisturbance,
     gaussian_positions,
     simulate,
@@ -611,3 +615,70 @@ def test_anchor_mismatch_settles_on_the_line(method: str) -> None:
     assert np.abs(res.positions[-1] - line).max() <= 1e-8
     # and not on the requested formation x̄ (the anchor pins θ = 0 at the origin)
     assert np.abs(res.positions[-1] - res.target).max() > 0.1
+
+
+# -- long time spans and what float64 cannot resolve ------------------------------------------
+@pytest.mark.parametrize(("method", "rtol"), [("exact", 1e-4), ("radau", 1e-4)])
+def test_long_span_follows_the_quasi_static_response(method: str, rtol: float) -> None:
+    """Output interval 5e11 ≫ every time constant: the error is the quasi-static line
+    y(θ, t) = θ (I + K)⁻¹ w(t) (the DC gain of DESIGN §2, exact on the chain), so
+    ‖y(t)‖ = sqrt(Σ wᵢθᵢ²) |(I + K)⁻¹ w(t)| up to O(|ẇ/w| / decay) ≈ 1e-12 relative.
+    The paper's w₂ = 1/(2t + 1) varies on the scale 1 near t = 0: an exact step that
+    interpolated w only at interior nodes of [0, 5e11] missed that (error 7e-23 instead of
+    6.4e-14). Tolerance: both methods control errors relative to the largest values
+    (exact: the input interpolant to rtol·max|w| = 1e-7, where |w| ≈ 1e-12 here; a degree-5
+    interpolant of 1/t on the dyadic interval [a, 2a] is good to ρ⁻⁶ ≈ 3e-5 relative,
+    ρ = 3 + √8), so 1e-4 relative at amplitude 1e-13 is what they promise."""
+    scen = Scenario()
+    t = np.array([0.0, 5e11, 1e12])
+    res = scen.simulate(time=t, method=method)
+    chain = scen.chain
+    w = PaperDisturbance()(t)
+    steady = np.linalg.solve(np.eye(2) + scen.network.gain, w[1:].T).T
+    expected = np.sqrt(np.dot(chain.weights, chain.theta**2)) * np.linalg.norm(steady, axis=1)
+    np.testing.assert_allclose(res.formation_error[1:], expected, rtol=rtol)
+
+
+def test_exact_step_that_overflows_is_refused() -> None:
+    """e^{AΔ} for Δ = 5e99 underflows to 0, but the scaling-and-squaring of the Van Loan
+    block overflows: refused by name instead of a NaN trajectory."""
+    w = ConstantDisturbance([1.0, 1.0])  # resolved at once: the step itself is too long
+    with pytest.raises(SimulationError, match="overflows"):
+        Scenario().simulate(time=[0.0, 5e99, 1e100], disturbance=w, method="exact")
+
+
+def test_exact_refuses_a_transient_it_cannot_resolve_on_a_huge_span() -> None:
+    """w₂ = 1/(2t + 1) varies on the scale 1 at t = 0: 64 halvings of 5e99 reach 3e80,
+    so the interpolant cannot resolve it and the step is refused by name."""
+    with pytest.raises(SimulationError, match="not resolved"):
+        Scenario().simulate(time=[0.0, 5e99, 1e100], method="exact")
+
+
+def test_unresolvable_disturbance_is_refused_by_the_exact_method(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """sin(10³ t) over [0, 10³] has 1.6·10⁵ periods, so at rtol 1e-7 it needs more than
+    10⁵ intervals: with the interval budget lowered to 10⁴ (the default 10⁶ behaves the
+    same, only slower) it is refused, not integrated with a wrong interpolant."""
+    import continuum_ctrl.integrators.exact as exact
+
+    monkeypatch.setattr(exact, "MAX_SUBINTERVALS", 10_000)
+    w = SineDisturbance(amplitude=[1.0, 1.0], frequency=1e3)
+    with pytest.raises(SimulationError, match="not resolved"):
+        Scenario().simulate(time=[0.0, 1e3], disturbance=w, method="exact")
+
+
+def test_exact_steps_of_different_small_lengths_get_their_own_propagators() -> None:
+    """A grid with steps 1e-3 and 2e-3 next to one of 40: each step length must use its
+    own e^{AΔ} (a cache keyed on Δ in units of 1e-10·max Δ lumped all steps below 4e-9
+    together). Reference: the same grid split into two runs."""
+    scen = Scenario()
+    t = np.array([0.0, 1e-3, 3e-3, 40.0])
+    whole = scen.simulate(time=t, method="exact")
+    first = scen.simulate(time=t[:3], method="exact")
+    np.testing.assert_allclose(whole.positions[:3], first.positions, rtol=1e-12, atol=1e-14)
+
+
+def test_t_final_beyond_float64_resolution_is_refused() -> None:
+    with pytest.raises(ParameterError, match="`t_final` must be at most"):
+        Scenario(t_final=1e308)

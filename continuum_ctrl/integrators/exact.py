@@ -28,12 +28,17 @@ import scipy.linalg as la
 from numpy.typing import NDArray
 
 from .._validate import as_int
+from ..errors import SimulationError
 from .base import InputFunction, IntegrationStats, LinearIntegrator
 
-__all__ = ["MAX_HALVINGS", "ExactIntegrator"]
+__all__ = ["MAX_HALVINGS", "MAX_SUBINTERVALS", "ExactIntegrator"]
 
-MAX_HALVINGS = 20
-"""Most times an output interval is halved to resolve the disturbance."""
+MAX_HALVINGS = 64
+"""Most times an output interval is halved to resolve the disturbance (down to 2⁻⁶⁴ of it:
+an output interval of 10¹² resolves a disturbance varying on the scale 10⁻⁷)."""
+
+MAX_SUBINTERVALS = 1_000_000
+"""Most intervals the refined grid may hold; beyond, the input is refused as unresolved."""
 
 FloatArray = NDArray[np.float64]
 
@@ -74,6 +79,12 @@ class ExactIntegrator(LinearIntegrator):
             r = n + j * m
             big[r : r + m, r + m : r + 2 * m] = np.eye(m)
         ex = la.expm(big)
+        if not np.isfinite(ex).all():
+            norm = float(np.abs(self._dense).sum(axis=1).max())
+            raise SimulationError(
+                f"exact: the matrix exponential of a step Δ = {delta:.6g} overflows "
+                f"(‖A‖Δ = {norm * delta:.3g}); use method='radau' or more output times"
+            )
         phi = ex[:n, :n]
         gam = ex[:n, n:].copy()
         for j in range(p + 1):
@@ -83,12 +94,27 @@ class ExactIntegrator(LinearIntegrator):
     def refine(self, grid: FloatArray, inputs: InputFunction) -> FloatArray:
         """Split intervals until the degree-p interpolant of v matches v to ``rtol``.
 
-        On each interval the interpolant is compared with v at 2p + 1 interior check points;
+        On each interval the interpolant is compared with v at 2p + 1 interior check points,
+        the left end and points 2⁻⁴ … 2⁻⁴⁰ of the interval away from either end;
         an interval whose largest deviation exceeds ``rtol · max|v|`` is halved, at most
         :data:`MAX_HALVINGS` times. The grid's own points are kept exactly.
+
+        Raises
+        ------
+        SimulationError
+            If v is not resolved within :data:`MAX_HALVINGS` halvings or
+            :data:`MAX_SUBINTERVALS` intervals (a stepping that would silently integrate a
+            wrong input instead).
         """
         p = self.degree
-        checks = (np.arange(1, 2 * p + 2) / (2 * p + 2))[None, :]
+        # 2p + 1 equispaced interior points, the left end (a jump at a breakpoint starts an
+        # interval: v is right-continuous there) and points geometrically close to both
+        # ends, so that a feature much shorter than the interval (a fast transient at its
+        # start, say) is not missed by the check
+        near = 2.0 ** -np.arange(4.0, 41.0, 6.0)
+        checks = np.concatenate(
+            [[0.0], near, np.arange(1, 2 * p + 2) / (2 * p + 2), 1.0 - near]
+        )[None, :]
         vander_c = np.vander(checks.ravel(), p + 1, increasing=True)  # (c, p+1)
         a, b = grid[:-1].copy(), grid[1:].copy()
         done_a: list[FloatArray] = []
@@ -109,10 +135,23 @@ class ExactIntegrator(LinearIntegrator):
             err = np.abs(approx - vc).max(axis=(1, 2))
             bad = err > self.rtol * scale
             done_a.append(a[~bad])
-            mid = 0.5 * (a[bad] + b[bad])
-            a = np.concatenate([a[bad], mid])
-            b = np.concatenate([mid, b[bad]])
-        done_a.append(a)  # whatever is left after the last halving
+            a, b = a[bad], b[bad]
+            if a.size == 0:
+                break
+            total = sum(x.size for x in done_a) + 2 * a.size
+            mid = 0.5 * (a + b)
+            if total > MAX_SUBINTERVALS or not np.all((a < mid) & (mid < b)):
+                break  # unresolved: refused below
+            a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
+        # left over: intervals still failing the check, or never checked after the last halving
+        if a.size:
+            k = int(np.argmax(b - a))
+            raise SimulationError(
+                f"exact: the disturbance is not resolved to rtol = {self.rtol:g} by its "
+                f"degree-{p} interpolant on [{a[k]:.6g}, {b[k]:.6g}] within "
+                f"{MAX_HALVINGS} halvings / {MAX_SUBINTERVALS} intervals; use "
+                "method='radau', fewer output times over a shorter span, or a larger rtol"
+            )
         return np.union1d(grid, np.concatenate(done_a))
 
     def _run(
@@ -138,8 +177,10 @@ class ExactIntegrator(LinearIntegrator):
         vals = np.asarray(inputs(tnodes), dtype=float).reshape(deltas.size, p + 1, m)
         coeffs = np.einsum("jl,klm->kjm", self.vinv, vals).reshape(deltas.size, (p + 1) * m)
         # group equal step lengths (np.linspace grids differ only by rounding)
-        tol = 1e-10 * float(deltas.max())
-        keys = np.round(deltas / tol).astype(np.int64) if tol > 0 else np.zeros(deltas.size, int)
+        # key: binary exponent and a 33-bit mantissa, i.e. equal to ~1e-10 relative (a key
+        # absolute in Δ would lump every step below its unit together)
+        mant, expo = np.frexp(deltas)
+        keys = expo.astype(np.int64) * (1 << 34) + np.round(mant * (1 << 33)).astype(np.int64)
         cache: dict[int, tuple[FloatArray, FloatArray]] = {}
         y = y0.copy()
         for k, key in enumerate(keys):
