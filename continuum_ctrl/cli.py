@@ -28,11 +28,12 @@ import contextlib
 import json
 import os
 import sys
+import tempfile
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, NoReturn, TextIO
 
 from . import __version__
 from .errors import ContinuumCtrlError, ParameterError
@@ -72,10 +73,10 @@ class Command:
 
 # -- simulate --------------------------------------------------------------------------
 def _configure_simulate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    parser.add_argument("scenario", type=_path, help="scenario file (TOML)")
     parser.add_argument(
         "--out",
-        type=Path,
+        type=_path,
         required=True,
         metavar="DIR",
         help="directory for the figures and summary.json (created if missing)",
@@ -105,6 +106,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
                 scenario = scenario.with_changes(**{name: value})
             except ParameterError as exc:
                 raise ParameterError(f"{option}: {exc}") from exc
+    scenario.check_simulation_size()  # refuse before anything is written
     out = _output_dir(args.out)
     result = scenario.simulate()
     files = paper_figures(result, out)
@@ -133,19 +135,34 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _output_dir(path: Path) -> Path:
-    """Create ``path`` (with parents) and check it is a writable directory."""
+def _output_dir(path: Path, option: str = "--out", shown: Path | None = None) -> Path:
+    """Create ``path`` (with parents) and check, by writing a probe file, that files can be
+    created in it (``os.access`` says yes for root even where the file system refuses)."""
+    label = f"{option} {path if shown is None else shown}"
     try:
         path.mkdir(parents=True, exist_ok=True)
     except FileExistsError as exc:
-        raise ParameterError(f"--out {path}: exists and is not a directory") from exc
+        raise ParameterError(f"{label}: {path} exists and is not a directory") from exc
     except OSError as exc:
         raise ParameterError(
-            f"--out {path}: cannot create directory ({exc.strerror or exc})"
+            f"{label}: cannot create directory {path} ({exc.strerror or exc})"
         ) from exc
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise ParameterError(f"--out {path}: directory is not writable")
+    try:
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".continuum-ctrl-probe-")
+    except OSError as exc:
+        raise ParameterError(
+            f"{label}: cannot write files in {path} ({exc.strerror or exc})"
+        ) from exc
+    os.close(fd)
+    os.unlink(probe)
     return path
+
+
+def _path(text: str) -> Path:
+    """argparse type for paths: an empty one would silently mean the current directory."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path")
+    return Path(text)
 
 
 # -- certify --------------------------------------------------------------------------
@@ -153,16 +170,16 @@ EXIT_NOT_CERTIFIED = 3
 
 
 def _configure_certify(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    parser.add_argument("scenario", type=_path, help="scenario file (TOML)")
     parser.add_argument(
         "--json",
-        type=Path,
+        type=_path,
         metavar="FILE",
         help="write the certificate JSON here (parent directories are created)",
     )
     parser.add_argument(
         "--out",
-        type=Path,
+        type=_path,
         metavar="DIR",
         help="write report.html, report.md (with PNG figures) and certificate.json here",
     )
@@ -276,9 +293,9 @@ def _progress(quiet: bool) -> Callable[[str, int, int], None]:
 
 # -- bode -------------------------------------------------------------------------------
 def _configure_bode(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    parser.add_argument("scenario", type=_path, help="scenario file (TOML)")
     parser.add_argument(
-        "--out", type=Path, required=True, metavar="FILE.png", help="figure file to write (PNG)"
+        "--out", type=_path, required=True, metavar="FILE.png", help="figure file to write (PNG)"
     )
     parser.add_argument(
         "--K",
@@ -330,7 +347,7 @@ def _output_file(path: Path, option: str) -> Path:
     """Check that ``path`` can be written (creating its parent directories)."""
     if path.is_dir():
         raise ParameterError(f"{option} {path}: is a directory, not a file")
-    _output_dir(path.parent if str(path.parent) else Path("."))
+    _output_dir(path.parent if str(path.parent) else Path("."), option, shown=path)
     return path
 
 
@@ -378,9 +395,20 @@ def _epilog(commands: Sequence[Command]) -> str:
     return "\n".join(lines)
 
 
+class _UsageError(ParameterError):
+    """A command-line usage error (argparse's), reported as one line like any bad input."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises :class:`_UsageError` instead of printing the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser: global options and one subparser per row of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=PROG,
         description="Formation control of large sensor swarms as a boundary-controlled "
         "heat equation (Qian & Cui, Axioms 2023).",
@@ -393,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     # ``--debug`` is also accepted after the subcommand; SUPPRESS keeps the subparser from
     # resetting a ``--debug`` given before it.
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument(
         "--debug",
         action="store_true",
@@ -456,7 +484,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version and usage errors
+    except _UsageError as exc:
+        return _error(str(exc))
+    except SystemExit as exc:  # --help and --version
         code = exc.code
         return code if isinstance(code, int) else (EXIT_OK if code is None else EXIT_BAD_INPUT)
     debug = bool(getattr(args, "debug", False))

@@ -244,11 +244,6 @@ def test_catalogue_size(tmp_path: Path) -> None:
 
 
 # -- known failures (bugs reported to the lead; each keeps its failing input) ----------------
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG cli._output_file calls _output_dir, whose messages say `--out`: an --json "
-    "FILE under a regular file is reported as '--out <dir>: cannot create directory'",
-)
 def test_certify_json_under_a_file_names_json(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -262,12 +257,6 @@ def test_certify_json_under_a_file_names_json(
     assert "--json" in line, line
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG scenario.Scenario.simulate builds linspace(0, t_final, samples) before any "
-    "size check: samples = 10**15 raises numpy's _ArrayMemoryError (a traceback, exit 1) "
-    "instead of a refusal naming `simulation.samples` with a GiB estimate",
-)
 def test_absurd_sample_count_is_refused_with_an_estimate(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -280,12 +269,6 @@ def test_absurd_sample_count_is_refused_with_an_estimate(
     assert _listing(tmp_path) == before
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG simulate's result-size refusal names the Python arguments `time` and "
-    "`max_result_bytes`, not the scenario keys, and cli._run_simulate has already created "
-    "--out before it (N = 10**7 with the default 401 samples: 59.8 GiB)",
-)
 def test_result_too_large_names_scenario_keys_and_writes_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -298,13 +281,6 @@ def test_result_too_large_names_scenario_keys_and_writes_nothing(
     assert _listing(tmp_path) == before, "the --out directory was created before the refusal"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG t_final = 1e308 is accepted: the simulation overflows (RuntimeWarnings) and "
-    "plotting.paper_figures dies in matplotlib ('arange: cannot compute length'), a "
-    "traceback with exit 1; it should be refused naming `simulation.t_final` (or produce "
-    "finite output)",
-)
 def test_absurd_t_final_is_refused_or_finite(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -316,11 +292,6 @@ def test_absurd_t_final_is_refused_or_finite(
         assert "`simulation.t_final`" in _one_error_line(err)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG --out '' is Path('') == '.', so simulate writes its figures and summary.json "
-    "into the current directory instead of refusing the empty path",
-)
 def test_empty_out_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -340,13 +311,6 @@ _ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
 @pytest.mark.skipif(not _PROC.is_dir(), reason="needs Linux /proc (a directory refusing files)")
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG the --json file is written with a bare write_text after the whole "
-    "certification: a directory that refuses new files (/proc) gives 'No such file or "
-    "directory: /proc/c.json' without naming --json (as root os.access says writable; "
-    "as another user the message names --out instead)",
-)
 def test_certify_json_in_a_directory_refusing_files_names_json(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -358,13 +322,6 @@ def test_certify_json_in_a_directory_refusing_files_names_json(
 
 
 @pytest.mark.skipif(not _PROC.is_dir(), reason="needs Linux /proc (a directory refusing files)")
-@pytest.mark.xfail(
-    _ROOT,
-    strict=True,
-    reason="BUG as root, os.access(/proc, W_OK) is True, so cli._output_dir accepts --out "
-    "/proc and the first savefig fails with 'No such file or directory: "
-    "/proc/spatiotemporal_x1.png', not naming --out (probe by creating a file instead)",
-)
 def test_simulate_out_refusing_files_names_out(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -375,12 +332,6 @@ def test_simulate_out_refusing_files_names_out(
     assert "--out" in line, line
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG argparse's own usage errors print the usage block (3-5 lines) and "
-    "'continuum-ctrl simulate: error: ...', not the one line 'continuum-ctrl: error: ...' "
-    "promised for bad input",
-)
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
