@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 OUT    ?= out/paper
 
-.PHONY: demo test lint typecheck pytest bench clean
+.PHONY: demo test lint typecheck pytest bench browser clean
 
 $(VENV)/.base-installed: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,7 +28,19 @@ lint: $(VENV)/.dev-installed
 pytest: $(VENV)/.dev-installed
 	MPLBACKEND=Agg OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(PY) -m pytest -q
 
-test: lint pytest
+# Headless Chromium for the test that renders report.html in a real browser (Debian's
+# package; about 30 s). Installed only as root with apt-get; otherwise, or with
+# NO_BROWSER=1, that one test skips and says so.
+browser:
+	@if [ -n "$(NO_BROWSER)" ] || command -v chromium >/dev/null 2>&1; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		echo "installing headless Chromium (Debian package) for the report rendering test"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends chromium) >/dev/null 2>&1 \
+			|| echo "note: could not install Chromium; the browser rendering test will skip"; \
+	else echo "note: no Chromium; the browser rendering test will skip"; fi
+
+test: lint browser pytest
 
 bench: $(VENV)/.base-installed
 	OPENBLAS_NUM_THREADS=1 $(PY) benchmarks/bench_simulate.py
