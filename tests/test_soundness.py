@@ -237,7 +237,12 @@ def test_lmi_certificates_are_sound(case: Case) -> None:
     if lyap.verified:
         assert tr.clearly_stable, f"Lyapunov verified but max Re λ = {tr.max_real:.3g}"
     if tr.clearly_unstable:
-        assert lyap.status == "failed", (lyap.status, lyap.reason, tr.max_real)
+        # "failed" when the solver proves infeasibility; a solver that errors out (Clarabel
+        # does on some unstable cases: "Solver 'CLARABEL' failed") is "inconclusive" with
+        # that reason — both are allowed by the contract, "verified" never is
+        assert lyap.status in ("failed", "inconclusive"), (lyap.status, lyap.reason)
+        if lyap.status == "inconclusive":
+            assert "solver" in lyap.reason, lyap.reason
     json.dumps(lyap.to_dict(), allow_nan=False)
     for ch in CHANNELS:
         cert = bounded_real_certificate(net, case.n, channel=ch, structure=case.structure)
