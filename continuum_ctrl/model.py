@@ -17,6 +17,7 @@ The paper takes :math:`p_{\mathrm{anchor}} = 0` and then needs :math:`\bar x(0) 
 
 from __future__ import annotations
 
+import copy
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -174,6 +175,25 @@ class FormationNetwork:
             FormationWarning,
             stacklevel=3,
         )
+
+    def settled_error(self) -> float:
+        r"""‖x_settled − x̄‖ in L2(0, 1): the formation error the anchor offset leaves.
+
+        Both lines are straight, so with :math:`e(	heta) = e_0 + e_1	heta` the integral is
+        :math:`\int_0^1 |e|^2 d	heta = |e_0|^2 + e_0\cdot e_1 + |e_1|^2/3` (zero when the
+        anchor sits at x̄(0)).
+        """
+        settled = self.settled_formation()
+        e0 = settled.offset - self.formation.offset
+        e1 = settled.slope - self.formation.slope
+        return float(np.sqrt(max(e0 @ e0 + e0 @ e1 + e1 @ e1 / 3.0, 0.0)))
+
+    def with_anchor_at_formation(self) -> FormationNetwork:
+        """The anchor-offset fix: the same network with the anchor moved to x̄(0), so the
+        swarm settles on x̄ itself (:meth:`settled_error` is 0)."""
+        moved = copy.copy(self)
+        object.__setattr__(moved, "anchor", frozen_array(self.formation.offset))
+        return moved
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {

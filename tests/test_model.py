@@ -233,3 +233,26 @@ def test_check_anchor_warns_only_on_mismatch() -> None:
         good.check_anchor()
     assert good.to_dict()["anchor_mismatch"] is False
     assert "settled_formation" in bad.to_dict()
+
+
+def test_anchor_offset_error_and_its_fix() -> None:
+    """Anchor at the origin, x̄ = (0.3 + θ, −0.2 + 0.5θ): the settled line solves
+    (I + K)c = (I + K)x̄' + K(x̄(0) − p) (DESIGN §2), so e₀ = −x̄(0), e₁ = (I+K)⁻¹K x̄(0),
+    and ∫|e₀ + e₁θ|² = |e₀|² + e₀·e₁ + |e₁|²/3. Cross-checked by quadrature of the two
+    lines; moving the anchor to x̄(0) removes the error."""
+    coeffs = np.array([[0.3, 1.0], [-0.2, 0.5]])
+    k = np.diag([5.0, 8.0])
+    net = FormationNetwork([0.015, 0.015], k, LinearFormation(coeffs))
+    theta = np.linspace(0.0, 1.0, 20001)
+    gap = net.settled_formation().position(theta) - net.formation.position(theta)
+    quad = np.sqrt(np.trapezoid(np.sum(gap**2, axis=1), theta))
+    assert net.settled_error() == pytest.approx(quad, rel=1e-8)
+    e0 = -coeffs[:, 0]
+    e1 = np.linalg.solve(np.eye(2) + k, k @ coeffs[:, 0])
+    assert net.settled_error() == pytest.approx(
+        np.sqrt(e0 @ e0 + e0 @ e1 + e1 @ e1 / 3), rel=1e-12
+    )
+    fixed = net.with_anchor_at_formation()
+    np.testing.assert_array_equal(fixed.anchor, coeffs[:, 0])
+    assert not fixed.anchor_mismatch and fixed.settled_error() == 0.0
+    np.testing.assert_array_equal(net.anchor, [0.0, 0.0])  # the original is unchanged
