@@ -186,7 +186,8 @@ class FormationNetwork:
         settled = self.settled_formation()
         e0 = settled.offset - self.formation.offset
         e1 = settled.slope - self.formation.slope
-        return float(np.sqrt(max(e0 @ e0 + e0 @ e1 + e1 @ e1 / 3.0, 0.0)))
+        square = float(e0 @ e0 + e0 @ e1 + e1 @ e1 / 3.0)
+        return float(np.sqrt(max(square, 0.0)))
 
     def with_anchor_at_formation(self) -> FormationNetwork:
         """The anchor-offset fix: the same network with the anchor moved to x̄(0), so the
