@@ -332,8 +332,12 @@ def candidate_p(draw: st.DrawFn) -> tuple[Case, np.ndarray]:
     g = rng.standard_normal((n, n))
     q = g @ g.T + n * np.eye(n)
     try:
-        p = la.solve_continuous_lyapunov(tr.A.T, -q)
-    except (la.LinAlgError, ValueError):
+        with warnings.catch_warnings():
+            # A with an eigenvalue pair summing to ~0 (e.g. a zero eigenvalue at k = -1):
+            # scipy warns that it perturbed the coefficients; use the fallback candidate
+            warnings.simplefilter("error", RuntimeWarning)
+            p = la.solve_continuous_lyapunov(tr.A.T, -q)
+    except (la.LinAlgError, ValueError, RuntimeWarning):
         p = np.eye(n)
     if not np.all(np.isfinite(p)):
         p = np.eye(n)
