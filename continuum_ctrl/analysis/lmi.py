@@ -144,7 +144,10 @@ def _tolerance(m: FloatArray) -> float:
 
 def _negdef_margin(m: FloatArray) -> tuple[bool, float]:
     """Is m ≺ 0 beyond rounding? Return (ok, relative margin −λmax/‖m‖₁)."""
-    lam = float(la.eigvalsh(m, subset_by_index=[m.shape[0] - 1, m.shape[0] - 1])[0])
+    try:
+        lam = float(la.eigvalsh(m, subset_by_index=[m.shape[0] - 1, m.shape[0] - 1])[0])
+    except la.LinAlgError:  # LAPACK ?syevr can fail ("Internal Error") on exact structure
+        lam = float(la.eigvalsh(m, driver="ev")[-1])
     scale = max(float(np.abs(m).sum(axis=1).max()), 1e-300)
     return lam < -_tolerance(m), -lam / scale
 
