@@ -25,8 +25,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_matrix2, as_spd_matrix2, as_vector2, frozen_array
+from .discretize import Chain, ChainOperators, Operators
 from .errors import FormationWarning, ParameterError
 from .formation import LinearFormation
+from .terms import OutputSpec
 
 __all__ = ["FormationNetwork", "ProportionalLeader"]
 
@@ -109,6 +111,33 @@ class FormationNetwork:
         object.__setattr__(self, "diffusion", frozen_array(as_spd_matrix2("diffusion", diffusion)))
         object.__setattr__(self, "leader", ProportionalLeader(gain, formation))
         object.__setattr__(self, "anchor", frozen_array(as_vector2("anchor", anchor)))
+
+    # -- the discretisation and the measured channels ---------------------------------
+    @property
+    def is_paper_case(self) -> bool:
+        """True for the paper's system (10)–(13); :class:`ParabolicNetwork` may be wider."""
+        return True
+
+    @property
+    def outputs(self) -> tuple[OutputSpec, ...]:
+        """Measured outputs: the leader error and the L2 formation error."""
+        return (OutputSpec("leader_error"), OutputSpec("formation_error"))
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Closed-loop channels ``"w->NAME"``, one per output."""
+        return tuple(o.channel for o in self.outputs)
+
+    def output(self, channel: str) -> OutputSpec:
+        """The output of a channel ``"w->NAME"`` (ParameterError naming the valid ones)."""
+        for o in self.outputs:
+            if o.channel == channel:
+                return o
+        raise ParameterError(f"`channel` must be one of {list(self.channels)}, got {channel!r}")
+
+    def operators(self, n_agents: int | Chain) -> Operators:
+        """The chain operators of this network on N agents."""
+        return ChainOperators(n_agents, self.diffusion)
 
     # -- convenience accessors -------------------------------------------------------
     @property
