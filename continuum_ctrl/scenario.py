@@ -14,18 +14,29 @@ misspelt keys are refused with the closest valid key.
     n_agents = 10
     D = [0.015, 0.015]        # two numbers = diagonal, or [[d11, d12], [d21, d22]]
     scheme = "chain"
+    reaction = [0.0, 0.0]     # Λ in x_t = D x_θθ + B x_θ + Λ x + b(θ) w_d (issue 6)
+    advection = [0.0, 0.0]    # B
 
     [anchor]
     position = [0.0, 0.0]
+    boundary = "dirichlet"    # "dirichlet" (fixed) | "neumann" (free) | "robin" (+ robin = R0)
 
     [leader]
     K = [5.0, 8.0]            # two numbers = diagonal, or a 2x2 matrix
+    boundary = "neumann"      # "neumann" | "robin" (+ robin = R1) | "dirichlet" (no K)
 
     [formation]
     coefficients = [[0.0, 1.0], [0.0, 0.5]]   # [[a1, a2], [a3, a4]], eq. (8)
 
     [disturbance]
     kind = "paper"            # "paper" | "none" | "constant" | "step" | "sine"
+    location = "leader"       # "leader" (flux at θ = 1) | "distributed" (b(θ) w_d in the PDE)
+    profile = "constant"      # b(θ), distributed only: "constant" | "theta" | c | [b_0..b_N]
+
+    [[outputs]]               # default: leader_error (unless Dirichlet leader), formation_error
+    kind = "integral"         # "leader_error" | "formation_error" | "integral"
+    weight = "constant"       # c(θ) of ∫ c(θ) y dθ, integral only (same forms as profile)
+    name = "mean"             # optional: gains are keyed "w->NAME" (default: the kind)
 
     [simulation]
     t_final = 40.0
@@ -85,6 +96,16 @@ _SCHEMA: dict[str, dict[str, Any]] = {
     },
 }
 _DISTURBANCE_KEYS = {"kind", "value", "time", "amplitude", "frequency", "phase"}
+_GENERAL_DEFAULTS: dict[str, dict[str, Any]] = {
+    "network": {"reaction": [0.0, 0.0], "advection": [0.0, 0.0]},
+    "anchor": {"boundary": "dirichlet"},
+    "leader": {"boundary": "neumann"},
+    "disturbance": {"location": "leader"},
+}
+"""Keys of the general parabolic class (issue 6) and their defaults (the paper's case)."""
+_GENERAL_OPTIONAL = {"anchor": {"robin"}, "leader": {"robin"}, "disturbance": {"profile"}}
+"""Keys of the general class without a default (they need a non-default companion)."""
+_OUTPUT_KEYS = {"kind", "weight", "name"}
 _INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation": set()}
 SCHEMES = ("chain",)
 
@@ -132,11 +153,13 @@ class InitialCondition:
             raise ScenarioError(f"`simulation.initial.mean` must be finite, got {self.mean!r}")
 
     def positions(self, network: FormationNetwork, chain: Chain) -> FloatArray:
+        """x₀ of the moving agents (the chain's state nodes: agents 1..N in the paper)."""
+        ops = network.operators(chain)
         if self.kind == "gaussian":
-            return gaussian_positions(chain.n_agents, seed=self.seed, mean=self.mean, std=self.std)
+            return gaussian_positions(ops.n_nodes, seed=self.seed, mean=self.mean, std=self.std)
         if self.kind == "zero":
-            return np.zeros((chain.n_agents, 2))
-        return network.formation.position(chain.theta)
+            return np.zeros((ops.n_nodes, 2))
+        return network.formation.position(ops.theta)
 
     def to_dict(self) -> dict[str, Any]:
         if self.kind == "gaussian":
@@ -186,6 +209,9 @@ class Scenario:
                 f"`network` must be a FormationNetwork, got {type(self.network).__name__}"
             )
         object.__setattr__(self, "n_agents", Chain(self.n_agents).n_agents)
+        check_grid = getattr(self.network, "check_grid", None)
+        if check_grid is not None:  # profiles sampled on the grid must fit N
+            check_grid(self.n_agents)
         if not isinstance(self.disturbance, Disturbance):
             raise ParameterError(
                 f"`disturbance` must be a Disturbance, got {type(self.disturbance).__name__}"
@@ -210,16 +236,22 @@ class Scenario:
                 raise ScenarioError(f"`name` must be a string, got {data['name']!r}")
             name = data["name"]
             data = {k: v for k, v in data.items() if k != "name"}
-        _check_keys(data, set(_SCHEMA), "")
+        _check_keys(data, {*_SCHEMA, "outputs"}, "")
         tables: dict[str, dict[str, Any]] = {}
+        general: dict[str, dict[str, Any]] = {}
         for section, defaults in _SCHEMA.items():
             given = data.get(section, {})
             if not isinstance(given, Mapping):
                 raise ScenarioError(f"`{section}` must be a table, got {given!r}")
+            extra = {*_GENERAL_DEFAULTS.get(section, {}), *_GENERAL_OPTIONAL.get(section, set())}
             allowed = _DISTURBANCE_KEYS if section == "disturbance" else set(defaults)
-            _check_keys(given, allowed, f"{section}.")
-            tables[section] = {**defaults, **given}
+            _check_keys(given, allowed | extra, f"{section}.")
+            tables[section] = {**defaults, **{k: v for k, v in given.items() if k not in extra}}
+            general[section] = {k: v for k, v in given.items() if k in extra}
+        outputs = data.get("outputs")
         try:
+            if outputs is not None or any(general.values()):
+                return cls._general_from_tables(tables, general, outputs, data, name)
             return cls._from_tables(tables, name)
         except ScenarioError:
             raise
@@ -272,6 +304,46 @@ class Scenario:
             )
         except ParameterError as exc:
             raise ScenarioError(_rename(str(exc))) from exc
+
+    @classmethod
+    def _general_from_tables(
+        cls,
+        t: dict[str, dict[str, Any]],
+        general: dict[str, dict[str, Any]],
+        outputs: Any,
+        data: Mapping[str, Any],
+        name: str,
+    ) -> Scenario:
+        """A scenario of the general class: build the paper's, then widen its network."""
+        from .parabolic import ParabolicNetwork
+
+        g = {s: {**_GENERAL_DEFAULTS.get(s, {}), **general.get(s, {})} for s in _SCHEMA}
+        leader_kind = g["leader"]["boundary"]
+        k_given = "K" in (data.get("leader") or {})
+        if leader_kind == "dirichlet" and not k_given:
+            t = {**t, "leader": {**t["leader"], "K": [0.0, 0.0]}}
+        specs = _output_specs(outputs)
+        base = cls._from_tables(t, name)
+        net = base.network
+        try:
+            wide = ParabolicNetwork(
+                net.diffusion,
+                net.gain,
+                net.formation,
+                anchor=net.anchor,
+                advection=_named("network.advection", g["network"]["advection"]),
+                reaction=_named("network.reaction", g["network"]["reaction"]),
+                anchor_boundary=_boundary_spec("anchor", g["anchor"]),
+                leader_boundary=_boundary_spec("leader", g["leader"]),
+                disturbance_location=_string("disturbance.location", g["disturbance"]["location"]),
+                disturbance_profile=g["disturbance"].get("profile"),
+                outputs=specs,
+            )
+        except ScenarioError:
+            raise
+        except ParameterError as exc:
+            raise ScenarioError(_rename(str(exc))) from exc
+        return base.with_changes(network=wide)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
@@ -386,7 +458,28 @@ class Scenario:
     __hash__ = None  # type: ignore[assignment]
 
     def to_dict(self) -> dict[str, Any]:
-        """The scenario as a TOML-layout mapping (JSON-ready)."""
+        """The scenario as a TOML-layout mapping (JSON-ready).
+
+        The keys of the general class (issue 6) appear only for a
+        :class:`~continuum_ctrl.parabolic.ParabolicNetwork`, so the paper's scenario
+        reads exactly as before.
+        """
+        out = self._paper_dict()
+        from .parabolic import ParabolicNetwork
+
+        net = self.network
+        if isinstance(net, ParabolicNetwork):
+            out["network"]["reaction"] = net.reaction.tolist()
+            out["network"]["advection"] = net.advection.tolist()
+            out["anchor"].update(net.anchor_boundary.to_dict())
+            out["leader"].update(net.leader_boundary.to_dict())
+            if net.leader_boundary.dirichlet:
+                del out["leader"]["K"]
+            out["disturbance"].update(net.disturbance_spec())
+            out["outputs"] = [o.to_dict() for o in net.outputs]
+        return out
+
+    def _paper_dict(self) -> dict[str, Any]:
         net = self.network
         return {
             "name": self.name,
@@ -406,6 +499,55 @@ class Scenario:
                 "initial": self.initial.to_dict(),
             },
         }
+
+
+def _string(key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ScenarioError(f"`{key}` must be a string, got {value!r}")
+    return value
+
+
+def _boundary_spec(section: str, table: Mapping[str, Any]) -> Any:
+    from .terms import Boundary
+
+    kind = _string(f"{section}.boundary", table["boundary"])
+    robin = table.get("robin")
+    if robin is not None:
+        robin = _named(f"{section}.robin", robin)
+    if section == "leader" and kind not in ("neumann", "dirichlet", "robin"):
+        raise ScenarioError(
+            f"`leader.boundary` must be one of ['neumann', 'dirichlet', 'robin'], got {kind!r}"
+        )
+    return Boundary(kind, robin, name=f"{section}.boundary")
+
+
+def _output_specs(outputs: Any) -> Any:
+    """``[[outputs]]``: a list of tables {kind, weight, name} → OutputSpec tuple (or None)."""
+    from .terms import OUTPUT_KINDS, OutputSpec
+
+    if outputs is None:
+        return None
+    if not isinstance(outputs, list) or not outputs:
+        raise ScenarioError(
+            f"`outputs` must be a non-empty array of tables ([[outputs]]), got {outputs!r}"
+        )
+    specs = []
+    for i, table in enumerate(outputs):
+        where = f"outputs[{i}]"
+        if not isinstance(table, Mapping):
+            raise ScenarioError(f"`{where}` must be a table with `kind`, got {table!r}")
+        _check_keys(table, _OUTPUT_KEYS, f"{where}.")
+        if "kind" not in table:
+            raise ScenarioError(f"`{where}.kind` is missing; one of {list(OUTPUT_KINDS)}")
+        try:
+            specs.append(
+                OutputSpec(
+                    table["kind"], weight=table.get("weight"), name=table.get("name"), where=where
+                )
+            )
+        except ParameterError as exc:
+            raise ScenarioError(str(exc)) from exc
+    return tuple(specs)
 
 
 def _named(key: str, value: Any) -> Any:

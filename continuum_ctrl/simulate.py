@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_float_array, as_int, as_positive_float
-from .discretize import Chain, ChainOperators
+from .discretize import Chain
 from .disturbances import (
     Disturbance,
     NoDisturbance,
@@ -157,6 +157,27 @@ class SimulationResult:
         }
 
 
+def _check_equilibrium(network: FormationNetwork) -> None:
+    """Refuse a target x̄ that is not an equilibrium of a general network (issue 6).
+
+    The simulation integrates the error y = x − x̄, which obeys the error PDE only when x̄
+    solves the PDE and the uncontrolled end conditions
+    (:meth:`continuum_ctrl.parabolic.ParabolicNetwork.equilibrium_residual`).
+    """
+    residual = getattr(network, "equilibrium_residual", None)
+    if residual is None:
+        return
+    r = float(residual())
+    scale = max(1.0, float(np.abs(network.formation.coefficients).max()))
+    if r > 1e-12 * scale:
+        raise ParameterError(
+            f"`formation.coefficients` = {network.formation.coefficients.tolist()} is not an "
+            f"equilibrium of this network (residual {r:.3g}: B x̄' + Λ x̄ ≠ 0, or a free/Robin "
+            "anchor's condition fails), so the error coordinates do not apply; use the "
+            "rendezvous [[0, 0], [0, 0]] or a formation the network can hold"
+        )
+
+
 def _check_time(time: ArrayLike) -> FloatArray:
     t = as_float_array("time", time)
     if t.ndim != 1 or t.size < 2:
@@ -230,7 +251,9 @@ def simulate(
     if not isinstance(network, FormationNetwork):
         raise ParameterError(f"`network` must be a FormationNetwork, got {type(network).__name__}")
     chain = n_agents if isinstance(n_agents, Chain) else Chain(n_agents)
-    n = chain.n_agents
+    ops = network.operators(chain)
+    _check_equilibrium(network)
+    n = ops.n_nodes  # the agents that move: N for the paper's chain
     t = _check_time(time)
     need = t.size * n * 2 * 8
     if need > max_result_bytes:
@@ -240,7 +263,8 @@ def simulate(
         )
     x0_arr = as_float_array("x0", x0)
     if x0_arr.shape != (n, 2):
-        raise ParameterError(f"`x0` must have shape (n_agents, 2) = ({n}, 2), got {x0_arr.shape}")
+        what = "n_agents" if n == chain.n_agents else "moving agents"
+        raise ParameterError(f"`x0` must have shape ({what}, 2) = ({n}, 2), got {x0_arr.shape}")
     rtol = as_positive_float("rtol", rtol)
 
     if disturbance is None:
@@ -256,12 +280,12 @@ def simulate(
     breakpoints = w.breakpoints() if isinstance(w, Disturbance) else np.empty(0)
     jumps = w.jumps() if isinstance(w, Disturbance) else np.empty(0)
 
-    ops = ChainOperators(chain, network.diffusion)
-    target = network.formation.position(chain.theta)
+    target = network.formation.position(ops.theta)
     y0 = ops.join(x0_arr - target)
     a_cl = ops.closed_loop_A(network.gain)
     anchor_forcing = ops.E @ network.anchor_offset
-    g = np.column_stack([ops.B, anchor_forcing])
+    g = np.column_stack([ops.B_w, anchor_forcing])
+    leader_is_state = ops.nodes[-1] == chain.n_agents  # a Dirichlet leader sits at x̄(1)
 
     def inputs(ts: FloatArray) -> FloatArray:
         vals = evaluate_disturbance(w, ts)
@@ -279,12 +303,12 @@ def simulate(
     positions = np.empty((t.size, n, 2))
     leader = np.empty((t.size, 2))
     l2 = np.empty(t.size)
-    wts = chain.weights
+    wts = ops.weights
 
     def record(k: int, y: FloatArray) -> None:
         err = ops.split(y)
         positions[k] = err + target
-        leader[k] = err[-1]
+        leader[k] = err[-1] if leader_is_state else 0.0
         l2[k] = np.sqrt(np.dot(wts, np.einsum("ij,ij->i", err, err)))
 
     stats = integrator.integrate(
@@ -292,7 +316,7 @@ def simulate(
     )
     return SimulationResult(
         time=t,
-        theta=np.array(chain.theta),
+        theta=np.array(ops.theta),
         positions=positions,
         leader_error=leader,
         formation_error=l2,

@@ -420,7 +420,9 @@ BAD_FILES = [
         id="leader-k-lowercase",
     ),
     pytest.param(
-        "[leader]\ngain = [5, 8]", ("`leader.gain`", "valid keys: ['K']"), id="leader-gain"
+        "[leader]\ngain = [5, 8]",
+        ("`leader.gain`", "valid keys: ['K', 'boundary', 'robin']"),
+        id="leader-gain",
     ),
     pytest.param(
         "[simulation]\nt_finale = 4",
@@ -697,3 +699,118 @@ def test_syntax_error_message_is_ours_but_keeps_the_cause(tmp_path: Path) -> Non
         cc.Scenario.from_toml(path)
     check_refusal(excinfo, "line 2")
     assert isinstance(excinfo.value.__cause__, tomllib.TOMLDecodeError)
+
+
+# -- the general parabolic class (issue 6) ---------------------------------------------------
+@pytest.mark.parametrize(
+    ("text", "phrases"),
+    [
+        pytest.param(
+            "[anchor]\nboundary = 'dirichlet'\n[leader]\nboundary = 'dirichlet'",
+            ("`disturbance.location` = 'leader' is a flux disturbance", "'dirichlet'"),
+            id="dirichlet-both-ends-with-leader-disturbance",
+        ),
+        pytest.param(
+            "[disturbance]\nlocation = 'distributed'\nprofile = [1.0, 2.0, 3.0]",
+            ("`disturbance.profile` has 3 samples", "n_agents + 1 = 11"),
+            id="profile-sample-count",
+        ),
+        pytest.param(
+            "[[outputs]]\nkind = 'integral'\nweight = [1.0, 2.0, 3.0, 4.0]",
+            ("`outputs.integral.weight` has 4 samples",),
+            id="weight-sample-count",
+        ),
+        pytest.param(
+            "[leader]\nboundary = 'dirichlet'\nK = [1.0, 2.0]\n"
+            "[disturbance]\nlocation = 'distributed'",
+            ("`leader.K`", "no effect with `leader.boundary` = 'dirichlet'"),
+            id="gain-with-dirichlet-leader",
+        ),
+        pytest.param(
+            "[leader]\nboundary = 'robin'", ("`leader.robin`",), id="robin-without-coefficient"
+        ),
+        pytest.param(
+            "[anchor]\nrobin = [1.0, 1.0]",
+            ("`anchor.robin` is only used with `anchor.boundary` = 'robin'",),
+            id="robin-coefficient-on-dirichlet",
+        ),
+        pytest.param(
+            "[disturbance]\nprofile = 'theta'",
+            ("`disturbance.profile` is only used with `disturbance.location` = 'distributed'",),
+            id="profile-at-the-leader",
+        ),
+        pytest.param(
+            "[[outputs]]\nkind = 'formation_error'\nweight = 'theta'",
+            ("`outputs[0].weight` is only used with kind = 'integral'",),
+            id="weight-on-l2-output",
+        ),
+        pytest.param(
+            "[[outputs]]\nkind = 'mean'", ("`outputs[0].kind` must be one of",), id="output-kind"
+        ),
+        pytest.param(
+            "[[outputs]]\nkind = 'integral'\nwieght = 'theta'",
+            ("unknown key `outputs[0].wieght`", "did you mean 'weight'"),
+            id="output-key-typo",
+        ),
+        pytest.param(
+            "[network]\nreaction = 'big'", ("`network.reaction` must be numbers",), id="reaction"
+        ),
+        pytest.param(
+            "[leader]\nboundary = 'periodic'", ("`leader.boundary` must be one of",), id="leader"
+        ),
+    ],
+)
+def test_general_class_bad_combinations_are_refused(
+    tmp_path: Path, text: str, phrases: tuple[str, ...]
+) -> None:
+    """Reference: the refusal rules of issue 6 — each message names the scenario key."""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as info:
+        cc.Scenario.from_toml(path)
+    for phrase in phrases:
+        assert phrase in str(info.value)
+
+
+def test_general_scenario_with_paper_defaults_gives_the_paper_numbers() -> None:
+    """Reference: identity — writing the new keys with their defaults changes nothing."""
+    text = (
+        "[network]\nreaction = [0.0, 0.0]\nadvection = [0.0, 0.0]\n[anchor]\nboundary = "
+        "'dirichlet'\n[leader]\nboundary = 'neumann'\n[disturbance]\nlocation = 'leader'\n"
+    )
+    import tomllib
+
+    general = cc.Scenario.from_dict(tomllib.loads(text))
+    assert general.network.is_paper_case
+    a = general.network.operators(10).closed_loop_A(general.network.gain).toarray()
+    b = cc.Scenario().network.operators(10).closed_loop_A(cc.Scenario().network.gain).toarray()
+    assert np.array_equal(a, b)
+
+
+def test_dirichlet_leader_simulation_settles_on_the_bvp_profile() -> None:
+    r"""Reference: constant w̄ distributed with b ≡ 1, y(0) = y(1) = 0: the chain's steady
+    state solves its own linear system −A y = B_w w̄, whose nodal values are exactly the
+    BVP's θ(1 − θ) w̄/(2d) (central differences are exact on quadratics)."""
+    import tomllib
+
+    text = (
+        "[network]\nn_agents = 8\n[leader]\nboundary = 'dirichlet'\n[disturbance]\n"
+        "location = 'distributed'\nkind = 'constant'\nvalue = [0.01, 0.02]\n"
+        "[simulation]\nt_final = 400.0\nsamples = 3\n"
+    )
+    sc = cc.Scenario.from_dict(tomllib.loads(text))
+    res = sc.simulate()
+    theta = res.theta
+    assert theta.size == 7  # agents 1..N-1 move, the leader is placed
+    y_inf = np.outer(theta * (1 - theta) / (2 * 0.015), [0.01, 0.02])
+    np.testing.assert_allclose(res.errors[-1], y_inf, rtol=1e-8, atol=1e-12)
+    np.testing.assert_array_equal(res.leader_error[-1], [0.0, 0.0])
+
+
+def test_simulating_a_formation_that_is_no_equilibrium_is_refused() -> None:
+    """Reference: with Λ ≠ 0 the straight line x̄ has D x̄'' + Λ x̄ = Λ x̄ ≠ 0."""
+    import tomllib
+
+    sc = cc.Scenario.from_dict(tomllib.loads("[network]\nreaction = [0.05, 0.05]\n"))
+    with pytest.raises(cc.ParameterError, match=r"`formation.coefficients`.*not an equilibrium"):
+        sc.simulate()

@@ -62,14 +62,19 @@ class StabilityCertificate:
     reason: str
     n_agents: int
 
+    growth_rate: float | None = None
+
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "status": self.status,
             "method": self.method,
             "margin": self.margin,
             "reason": self.reason,
             "scope": f"chain of N = {self.n_agents} agents",
         }
+        if self.growth_rate is not None:  # unstable: by how much (max Re λ ≥ 0)
+            out["growth_rate"] = self.growth_rate
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,6 +126,15 @@ class Certificate:
                 "scope": f"chain of N = {n} agents (analytic: PDE limit)",
             }
         spec = self.spectrum.to_dict()
+        net = self.scenario.network
+        paper_cond, tight_cond = self.paper.to_dict(), self.tight.to_dict()
+        if not net.is_paper_case:
+            why = (
+                "not applicable: the paper's conditions concern y_t = D y_θθ with a fixed "
+                "anchor and a Neumann leader; this network is wider (issue 6)"
+            )
+            paper_cond = {**paper_cond, "holds": None, "note": why}
+            tight_cond = {**tight_cond, "holds": None, "note": why}
         return _json_ready(
             {
                 "continuum_ctrl_certificate": 1,
@@ -129,10 +143,10 @@ class Certificate:
                 "discretisation": {
                     "scheme": self.scenario.scheme,
                     "n_agents": n,
-                    "n_states": 2 * n,
+                    "n_states": net.operators(n).n_states,
                 },
-                "paper_condition": self.paper.to_dict(),
-                "tight_condition": self.tight.to_dict(),
+                "paper_condition": paper_cond,
+                "tight_condition": tight_cond,
                 "spectrum": {
                     "decay_rate": spec["decay_rate"],
                     "analytic_decay_rate": spec["analytic_decay_rate"],
@@ -216,11 +230,12 @@ def certify(
         Simulate the scenario to check Theorems 1–2 along a trajectory.
     """
     net, n = scenario.network, scenario.n_agents
+    channels = net.channels
     struct = _structure(structure, n)
     spectrum = closed_loop_spectrum(net, n)
     pc = paper_condition(net)
     tc = tight_condition(net, n) if n <= DENSE_CHECK_MAX_AGENTS else tight_condition(net, 2)
-    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=spectrum.decay_rate) for ch in CHANNELS}
+    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=spectrum.decay_rate) for ch in channels}
 
     lmis: list[LMICertificate] = []
     bounds: dict[str, LMICertificate | None] = {}
@@ -233,7 +248,7 @@ def certify(
         )
         lyap = _skipped("lyapunov", None, struct, n, why, "failed")
         lmis.append(lyap)
-        for ch in CHANNELS:
+        for ch in channels:
             cert = _skipped("bounded_real", ch, struct, n, why, "failed")
             lmis.append(cert)
             bounds[ch] = cert
@@ -241,13 +256,13 @@ def certify(
         why = f"LMIs are solved and verified densely up to N = {LMI_MAX_AGENTS}; N = {n}"
         lyap = _skipped("lyapunov", None, struct, n, why)
         lmis.append(lyap)
-        bounds = dict.fromkeys(CHANNELS)
+        bounds = dict.fromkeys(channels)
     else:
         lyap = lyapunov_certificate(net, n, structure=struct, solver=solver)
         lmis.append(lyap)
         target = spectrum.decay_rate * (1.0 - 1e-3)
         lmis.append(decay_rate_certificate(net, n, target=target, structure=struct, solver=solver))
-        for ch in CHANNELS:
+        for ch in channels:
             cert = bounded_real_certificate(net, n, channel=ch, structure=struct, solver=solver)
             if (
                 cert.verified
@@ -273,9 +288,14 @@ def certify(
             bounds[ch] = cert
 
     stability = _stability(spectrum, lyap, tc, n)
-    pbounds = _paper_bounds(scenario, gains, bounds)
-    sim = scenario.simulate() if simulate else None
-    theorems = _claims(scenario, spectrum, pc, tc, sim, n)
+    if net.is_paper_case:
+        pbounds = _paper_bounds(scenario, gains, bounds)
+        sim = scenario.simulate() if simulate else None
+        theorems = _claims(scenario, spectrum, pc, tc, sim, n)
+    else:  # the paper's bounds and theorems are about the paper's system only
+        pbounds = _general_bounds(gains, bounds)
+        sim = None
+        theorems = [_decay_claim(spectrum)]
     verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
     return Certificate(
         scenario, spectrum, pc, tc, stability, gains, bounds, lmis, pbounds, theorems, verdict, sim
@@ -286,7 +306,9 @@ def _stability(
     spec: SpectrumResult, lyap: LMICertificate, tc: TightCondition, n: int
 ) -> StabilityCertificate:
     if not spec.stable:
-        return StabilityCertificate("failed", "spectrum", None, lyap.reason, n)
+        return StabilityCertificate(
+            "failed", "spectrum", None, lyap.reason, n, growth_rate=-spec.decay_rate
+        )
     if lyap.verified:
         return StabilityCertificate(
             "verified",
@@ -306,6 +328,39 @@ def _stability(
             n,
         )
     return StabilityCertificate("inconclusive", "none", None, lyap.reason, n)
+
+
+def _general_bounds(
+    gains: dict[str, GainResult], bounds: dict[str, LMICertificate | None]
+) -> dict[str, Any]:
+    """Per channel: the verified LMI bound, the chain's H∞ and the PDE's closed form."""
+    out: dict[str, Any] = {}
+    for ch, g in gains.items():
+        cert = bounds.get(ch)
+        out[ch] = {
+            "lmi_optimal_bound": cert.value if cert is not None and cert.verified else None,
+            "hinf": g.to_dict()["hinf"],
+            "analytic": g.analytic,
+        }
+    out["note"] = (
+        "the paper's hand bounds (15)/Lemma 1 concern the paper's system only; lmi_optimal_bound: "
+        "the verified bounded-real LMI; hinf: frequency sweep on the chain; analytic: the "
+        "PDE's H∞ (DC gain of the two-point BVP where the peak is provably at ω = 0)"
+    )
+    return out
+
+
+def _decay_claim(spec: SpectrumResult) -> Claim:
+    return Claim(
+        "with w = 0, y(θ, t) → 0 (exponential stability of the closed loop)",
+        spec.stable,
+        f"the chain's slowest eigenvalue has real part {-spec.decay_rate:.6g}"
+        + (
+            ""
+            if spec.analytic_decay_rate is None
+            else f"; PDE (closed form): {-spec.analytic_decay_rate:.6g}"
+        ),
+    )
 
 
 def _paper_bounds(
@@ -503,14 +558,14 @@ def _verdict(
         )
     else:
         parts.append(f"Stability of the chain of N = {n} agents is not certified: {stab.reason}")
-    for ch in CHANNELS:
+    for ch in gains:
         cert = bounds.get(ch)
         if cert is not None and cert.verified and cert.value is not None:
             parts.append(
                 f"L2 gain {ch} ≤ {cert.value:.6g} (verified; H∞ on the chain "
                 f"{gains[ch].hinf:.6g})."
             )
-    if not pc.holds and stab.status == "verified":
+    if not pc.holds and stab.status == "verified" and scenario.network.is_paper_case:
         parts.append(
             f"The paper's condition does not hold (σ2 = {pc.sigma2:.4g} ≥ σ1 = {pc.sigma1:.4g}), "
             f"but the system is certified stable by a {stab.method.split(', re-verified')[0]}."
@@ -521,7 +576,7 @@ def _verdict(
             f"{spec.analytic_decay_rate:.6g}; analytic gains "
             + ", ".join(
                 f"{ch} = {_fmt(gains[ch].analytic)}"
-                for ch in CHANNELS
+                for ch in gains
                 if gains[ch].analytic is not None
             )
             + "."

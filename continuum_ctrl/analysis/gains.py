@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 
 from .._linalg import ShiftedSolverFactory
-from ..discretize import Chain, ChainOperators
+from ..discretize import Chain
 from ..errors import ParameterError
 from ..model import FormationNetwork
 from .robin import robin_hinf_l2, robin_hinf_leader
@@ -60,18 +60,22 @@ class ChannelOperator:
 def channel_operator(
     network: FormationNetwork, n_agents: int | Chain, channel: str
 ) -> ChannelOperator:
-    """The closed-loop (A, B, C) of ``channel`` (one of :data:`CHANNELS`)."""
-    if channel not in CHANNELS:
-        raise ParameterError(f"`channel` must be one of {list(CHANNELS)}, got {channel!r}")
-    ops = ChainOperators(n_agents, network.diffusion)
+    """The closed-loop (A, B, C) of ``channel`` (one of ``network.channels``).
+
+    B is the disturbance column (the leader's flux, or b(θ) for a distributed w) and C
+    the output's matrix; the operators come from ``network.operators``.
+    """
+    out = network.output(channel)
+    ops = network.operators(n_agents)
     a = ops.closed_loop_A(network.gain)
-    if channel == "w->leader_error":
-        c = ops.C_leader
+    c = ops.output_matrix(out)
+    if out.kind == "leader_error":
         labels: tuple[str, ...] = ("leader_error[0]", "leader_error[1]")
-    else:
-        c = ops.C_z
+    elif out.kind == "formation_error":
         labels = tuple(f"z[{i}]" for i in range(ops.n_states))
-    return ChannelOperator(channel, a, np.array(ops.B), c, labels, ops.chain.n_agents)
+    else:
+        labels = (f"{out.name}[0]", f"{out.name}[1]")
+    return ChannelOperator(channel, a, np.array(ops.B_w), c, labels, ops.chain.n_agents)
 
 
 class _Evaluator:
@@ -114,7 +118,7 @@ def frequency_response(
     omega : array_like
         Frequencies in rad/s (≥ 0).
     channel : str
-        One of :data:`CHANNELS`.
+        One of ``network.channels`` (:data:`CHANNELS` for the paper's network).
     reduce : bool, optional
         For the 2N-output formation-error channel, return the 2 × 2 factor R of
         H(jω) = Q R instead (same singular values, so the same gains; phases are not those
@@ -168,7 +172,15 @@ class GainResult:
 
 
 def analytic_gain(network: FormationNetwork, channel: str) -> float | None:
-    """Continuum H∞ of the channel for diagonal D, K: max over axes of 1/(1+k) or 1/(√3(1+k))."""
+    """Continuum H∞ of the channel for diagonal D, K: max over axes of 1/(1+k) or 1/(√3(1+k)).
+
+    Beyond the paper's case: :func:`continuum_ctrl.analysis.closed_form.analytic_hinf`
+    (the DC gain of the two-point BVP where the peak provably sits at ω = 0).
+    """
+    if not network.is_paper_case:
+        from .closed_form import analytic_hinf
+
+        return analytic_hinf(network, channel)
     d, k = network.diffusion, network.gain
     if np.any(d != np.diag(np.diag(d))) or np.any(k != np.diag(np.diag(k))):
         return None
@@ -261,6 +273,8 @@ def _high_frequency_bound(network: FormationNetwork, op: ChannelOperator) -> Any
     and :math:`\|C_z\|^2 = \lambda_{\max}(D)`. The sweep stops once this bound is below
     half of the best sample (it cannot hold the maximum beyond that point).
     """
+    if not network.is_paper_case:  # the bound uses the paper chain's natural functional
+        return lambda omega: float("inf")
     n = op.n_agents
     d = network.diffusion
     vals, vecs = np.linalg.eigh(d)
@@ -287,7 +301,7 @@ def _decay_rate(network: FormationNetwork, n_agents: int) -> float:
     from .large import natural_decay_estimate
     from .spectrum import closed_loop_spectrum
 
-    est = natural_decay_estimate(network, n_agents)
+    est = natural_decay_estimate(network, n_agents) if network.is_paper_case else None
     if est is not None and est > 0.0:
         return est
     method = "auto" if 2 * n_agents <= _SPECTRUM_DENSE_MAX_STATES else "shift-invert"

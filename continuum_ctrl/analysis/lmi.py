@@ -43,10 +43,10 @@ import scipy.linalg as la
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ..discretize import ChainOperators
+from ..discretize import Operators
 from ..errors import ParameterError
 from ..model import FormationNetwork
-from .gains import CHANNELS, channel_operator
+from .gains import channel_operator
 
 __all__ = [
     "STRUCTURES",
@@ -219,10 +219,10 @@ def verify_bounded_real(A: Any, B: FloatArray, C: Any, P: FloatArray) -> Verific
 
 
 # -- solving (cvxpy + Clarabel) ---------------------------------------------------------
-def _scaling(ops: ChainOperators) -> FloatArray:
-    """S = D^{-1/2} ⊗ W^{1/2} (dense 2N×2N, block structure)."""
+def _scaling(ops: Operators) -> FloatArray:
+    """S = D^{-1/2} ⊗ W^{1/2} (dense 2m×2m, block structure; m state nodes)."""
     dm = la.sqrtm(np.linalg.inv(ops.diffusion)).real
-    return np.kron(dm, np.diag(np.sqrt(ops.chain.weights)))
+    return np.kron(dm, np.diag(np.sqrt(ops.weights)))
 
 
 def _p_variable(cp: Any, n_agents: int, structure: str) -> tuple[Any, Any]:
@@ -365,8 +365,9 @@ def decay_rate_certificate(
 def _lyapunov_like(
     network: FormationNetwork, n_agents: int, structure: str, solver: str, decay: float | None
 ) -> LMICertificate:
-    ops = ChainOperators(n_agents, network.diffusion)
+    ops = network.operators(n_agents)
     n_agents = ops.chain.n_agents
+    m_nodes = ops.n_nodes
     a = ops.closed_loop_A(network.gain).toarray()
     s = _scaling(ops)
     s_inv = np.linalg.inv(s)
@@ -374,8 +375,8 @@ def _lyapunov_like(
     kind = "lyapunov" if decay is None else "decay_rate"
 
     def run(cp: Any) -> tuple[Any, Any, Any, Any]:
-        p, _ = _p_variable(cp, n_agents, structure)
-        n = 2 * n_agents
+        p, _ = _p_variable(cp, m_nodes, structure)
+        n = 2 * m_nodes
         eye = np.eye(n)
         lhs = at.T @ p + p @ at
         if decay is None:
@@ -399,6 +400,22 @@ def _lyapunov_like(
     return _certificate(kind, None, structure, n_agents, solver, run)
 
 
+def _dc_scale(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
+    r"""β = σ_max(C A⁻¹ B) (the DC gain), 1 if A is singular: the solve uses B/β.
+
+    The bounded-real LMI is homogeneous: P proves γ̂ for (A, B/β, C) iff it proves βγ̂ for
+    (A, B, C), so dividing B by a gain estimate only conditions the solve (γ̂ ≈ 1, e.g.
+    for distributed inputs with gains ≫ 1); the verification uses the original B. The
+    paper's case keeps β = 1, so its numbers are unchanged.
+    """
+    try:
+        h0 = c @ np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        return 1.0
+    beta = float(np.linalg.norm(h0, 2)) if np.all(np.isfinite(h0)) else 0.0
+    return beta if beta > 0.0 else 1.0
+
+
 def _symexpr(cp: Any, expr: Any) -> Any:
     return 0.5 * (expr + expr.T)
 
@@ -418,21 +435,21 @@ def bounded_real_certificate(
     (relative), which keeps the verified P away from the singular boundary; the γ
     reported is the one the verified P proves.
     """
-    if channel not in CHANNELS:
-        raise ParameterError(f"`channel` must be one of {list(CHANNELS)}, got {channel!r}")
+    network.output(channel)  # ParameterError naming the network's channels
     op = channel_operator(network, n_agents, channel)
-    ops = ChainOperators(n_agents, network.diffusion)
+    ops = network.operators(n_agents)
     a = op.A.toarray()
     b = op.B
     c = op.C.toarray()
     s = _scaling(ops)
     s_inv = np.linalg.inv(s)
-    at, bt, ct = s @ a @ s_inv, s @ b, c @ s_inv
+    beta = 1.0 if network.is_paper_case else _dc_scale(a, b, c)
+    at, bt, ct = s @ a @ s_inv, s @ b / beta, c @ s_inv
     n, m = at.shape[0], bt.shape[1]
     n_ag = ops.chain.n_agents
 
     def run(cp: Any) -> tuple[Any, Any, Any, Any]:
-        p, _ = _p_variable(cp, n_ag, structure)
+        p, _ = _p_variable(cp, ops.n_nodes, structure)
         g = cp.Variable(nonneg=True)
         top = at.T @ p + p @ at + ct.T @ ct
         block = cp.bmat([[_symexpr(cp, top), p @ bt], [(p @ bt).T, -g * np.eye(m)]])
@@ -446,7 +463,7 @@ def bounded_real_certificate(
             return s.T @ _sym(np.asarray(p.value, dtype=float)) @ s
 
         def raw() -> float | None:
-            return None if g.value is None else float(np.sqrt(max(float(g.value), 0.0)))
+            return None if g.value is None else beta * float(np.sqrt(max(float(g.value), 0.0)))
 
         return prob, p_full, raw, (lambda pv: verify_bounded_real(a, b, c, pv))
 

@@ -125,6 +125,8 @@ def tight_condition(network: FormationNetwork, n_agents: int) -> TightCondition:
     """
     k = network.gain
     lam = float(np.linalg.eigvalsh(k + k.T)[0])
+    if not network.is_paper_case:  # D⁻¹ ⊗ W is the paper chain's functional, not checked here
+        return TightCondition(lam, lam > -2.0, None, None, int(n_agents))
     ops = ChainOperators(n_agents, network.diffusion)
     verified: bool | None = None
     margin: float | None = None

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-from ..discretize import Chain, ChainOperators
+from ..discretize import Chain
 from ..errors import ParameterError
 from ..model import FormationNetwork
 from .robin import robin_eigenvalues
@@ -77,7 +77,15 @@ def _complex_json(z: complex) -> float | dict[str, float]:
 
 
 def analytic_eigenvalues(network: FormationNetwork, count: int = 6) -> NDArray[np.float64] | None:
-    """The PDE's slowest eigenvalues for diagonal D and K (both axes merged), else None."""
+    """The PDE's slowest eigenvalues for diagonal coefficients (both axes merged), else None.
+
+    The paper's case uses the Robin roots of :mod:`.robin`; the general class the
+    characteristic equation of :mod:`.closed_form`.
+    """
+    if not network.is_paper_case:
+        from .closed_form import analytic_eigenvalues_general
+
+        return analytic_eigenvalues_general(network, count)
     d, k = network.diffusion, network.gain
     if np.any(d != np.diag(np.diag(d))) or np.any(k != np.diag(np.diag(k))):
         return None
@@ -102,7 +110,7 @@ def closed_loop_spectrum(
         Number of slowest eigenvalues returned (all, for "dense", are computed).
     method : {"auto", "dense", "shift-invert"}
     """
-    ops = ChainOperators(n_agents, network.diffusion)
+    ops = network.operators(n_agents)
     a = ops.closed_loop_A(network.gain)
     n = ops.n_states
     if method == "auto":
