@@ -411,6 +411,8 @@ def plot_bode(
     if len(labels) != len(nets):
         raise ParameterError(f"`labels` must have {len(nets)} entries, got {len(labels)}")
     w = bode_frequencies(nets, n_agents) if omega is None else np.asarray(omega, dtype=float)
+    if not all(n.is_paper_case for n in nets):
+        return _plot_channel_gains(nets, labels, n_agents, w, fig)
     if fig is None:
         fig = Figure(figsize=(13, 7), layout="constrained")
     axes = fig.subplots(2, 3, sharex=True)
@@ -457,6 +459,46 @@ def plot_bode(
     return fig
 
 
+def _plot_channel_gains(
+    nets: list[Any], labels: list[str], n_agents: int, w: Any, fig: Figure | None
+) -> Figure:
+    """General networks (issue 6): σ_max and σ_min of every channel ``w->NAME``, one panel
+    per channel; the PDE's DC gain (where known) is drawn as a dotted level."""
+    from .analysis.gains import frequency_response
+    from .analysis.spectrum import closed_loop_spectrum
+
+    channels = list(nets[0].channels)
+    if any(list(n.channels) != channels for n in nets):
+        raise ParameterError("`networks` must all measure the same outputs (channels)")
+    if fig is None:
+        fig = Figure(figsize=(4.5 * len(channels), 4.2), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(channels), sharex=True))
+    colors = matplotlib.colormaps["tab10"](np.arange(len(nets)) % 10)
+    for net, label, color in zip(nets, labels, colors, strict=True):
+        stable = closed_loop_spectrum(net, n_agents).stable
+        tag = label if stable else f"{label} (unstable)"
+        for ax, ch in zip(axes, channels, strict=True):
+            data = frequency_response(net, n_agents, w, channel=ch, reduce=True).frdata
+            sv = np.linalg.svd(np.moveaxis(np.asarray(data), -1, 0), compute_uv=False)
+            ax.loglog(w, sv[:, 0], color=color, label=tag)
+            ax.loglog(w, sv[:, -1], "--", color=color, lw=1)
+            from .analysis.gains import analytic_gain
+
+            ref = analytic_gain(net, ch) if stable else None
+            if ref is not None and np.isfinite(ref):
+                ax.axhline(ref, ls=":", color=color, lw=1)
+    for ax, ch in zip(axes, channels, strict=True):
+        ax.set_title(f"{ch}: σ_max, σ_min (--)")
+        ax.set_xlabel("frequency ω (rad/s)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("singular value")
+    axes[0].legend(fontsize=8, loc="lower left")
+    fig.suptitle(
+        f"Disturbance rejection, chain of N = {n_agents} agents (dotted: PDE H∞ = DC gain)"
+    )
+    return fig
+
+
 def _matrix_label(m: NDArray[np.float64]) -> str:
     if not np.any(m - np.diag(np.diag(m))):
         return f"diag({m[0, 0]:g}, {m[1, 1]:g})"
@@ -478,13 +520,27 @@ def plot_convergence(rows: Any, ax: Axes | None = None) -> Axes:
     if ax is None:
         ax = _new_axes()
     ns = np.array([r["n_agents"] for r in rows], dtype=float)
-    for name, label in (
-        ("decay_rate", "decay rate"),
-        ("hinf_leader", "H∞ w→leader error"),
-        ("hinf_formation", "H∞ w→formation error"),
-    ):
-        vals = [r.get(name) for r in rows]
-        refs = [r.get(f"{name}_analytic") for r in rows]
+    series = [
+        (
+            "decay rate",
+            [r.get("decay_rate") for r in rows],
+            [r.get("decay_rate_analytic") for r in rows],
+        )
+    ]
+    if rows and "hinf" in rows[0]:  # general networks: one line per channel "w->NAME"
+        for ch in rows[0]["hinf"]:
+            series.append(
+                (f"H∞ {ch}", [r["hinf"][ch] for r in rows], [r["hinf_analytic"][ch] for r in rows])
+            )
+    else:
+        for name, label in (
+            ("hinf_leader", "H∞ w→leader error"),
+            ("hinf_formation", "H∞ w→formation error"),
+        ):
+            series.append(
+                (label, [r.get(name) for r in rows], [r.get(f"{name}_analytic") for r in rows])
+            )
+    for label, vals, refs in series:
         if any(v is None or ref is None or ref == 0 for v, ref in zip(vals, refs, strict=True)):
             continue
         err = np.abs(np.array(vals, float) - np.array(refs, float)) / np.abs(np.array(refs, float))

@@ -62,11 +62,15 @@ def convergence_table(
 ) -> list[dict[str, Any]]:
     """Decay rate and H∞ of both channels for the chain at each N, beside the PDE values.
 
-    Observed orders log₂(e_N / e_{2N}) are added when the sizes double.
+    Observed orders log₂(e_N / e_{2N}) are added when the sizes double. Beyond the paper's
+    case (issue 6) every channel ``"w->NAME"`` of the network is tabulated
+    (:func:`general_convergence_table`).
     """
     from .analysis.gains import hinf_norm
     from .analysis.spectrum import closed_loop_spectrum
 
+    if not scenario.network.is_paper_case:
+        return general_convergence_table(scenario, sizes, progress)
     rows: list[dict[str, Any]] = []
     for i, n in enumerate(sizes):
         if progress is not None:
@@ -99,6 +103,52 @@ def convergence_table(
     return rows
 
 
+def general_convergence_table(
+    scenario: Scenario, sizes: Sequence[int] = CONVERGENCE_SIZES, progress: Progress | None = None
+) -> list[dict[str, Any]]:
+    """Per N: decay rate and, for every channel, ``hinf[ch]``, ``hinf_analytic[ch]`` and the
+    observed order ``hinf_order[ch]`` = log₂(e_N/e_2N) when the sizes double."""
+    from .analysis.gains import hinf_norm
+    from .analysis.spectrum import closed_loop_spectrum
+
+    net = scenario.network
+    rows: list[dict[str, Any]] = []
+    for i, n in enumerate(sizes):
+        if progress is not None:
+            progress(f"convergence N = {n}", i, len(sizes))
+        spec = closed_loop_spectrum(net, n)
+        gains = {
+            ch: hinf_norm(net, n, channel=ch, decay_rate=spec.decay_rate) for ch in net.channels
+        }
+        rows.append(
+            {
+                "n_agents": int(n),
+                "decay_rate": spec.decay_rate,
+                "decay_rate_analytic": spec.analytic_decay_rate,
+                "hinf": {ch: g.hinf if np.isfinite(g.hinf) else None for ch, g in gains.items()},
+                "hinf_analytic": {ch: g.analytic for ch, g in gains.items()},
+                "hinf_order": dict.fromkeys(gains),
+            }
+        )
+    if progress is not None:
+        progress("convergence done", len(sizes), len(sizes))
+    for a, b in itertools.pairwise(rows):
+        if b["n_agents"] != 2 * a["n_agents"]:
+            continue
+        ref = a["decay_rate_analytic"]
+        b["decay_rate_order"] = _order(a["decay_rate"], b["decay_rate"], ref)
+        for ch in net.channels:
+            b["hinf_order"][ch] = _order(a["hinf"][ch], b["hinf"][ch], a["hinf_analytic"][ch])
+    return rows
+
+
+def _order(a: float | None, b: float | None, ref: float | None) -> float | None:
+    if a is None or b is None or ref is None or not np.isfinite(ref):
+        return None
+    ea, eb = abs(a - ref), abs(b - ref)
+    return float(np.log2(ea / eb)) if ea > 0 and eb > 0 else None
+
+
 @dataclass
 class Report:
     """The report's data (JSON-ready) and its figures (PNG bytes by file name)."""
@@ -121,7 +171,8 @@ class Report:
                     ["states", fmt(d["discretisation"]["n_states"])],
                     ["scheme", sc["network"]["scheme"]],
                     ["D", fmt(sc["network"]["D"])],
-                    ["K", fmt(sc["leader"]["K"])],
+                    ["K", fmt(sc["leader"].get("K"))],
+                    *_general_rows(sc),
                     ["formation [[a1, a2], [a3, a4]]", fmt(sc["formation"]["coefficients"])],
                     ["anchor", fmt(sc["anchor"]["position"])],
                     ["disturbance", _describe_disturbance(sc["disturbance"])],
@@ -132,7 +183,11 @@ class Report:
                     ],
                 ],
                 "The PDE x_t = D x_θθ, x(0) = anchor, x_θ(1) = u + w with the leader law (9), "
-                "discretised as the chain of the paper's Remark 2.",
+                "discretised as the chain of the paper's Remark 2."
+                if "outputs" not in sc
+                else "The PDE x_t = D x_θθ + B x_θ + Λ x + b(θ) w_d with the end conditions "
+                "above and the leader law u = −K y(1) (u = 0 at a Dirichlet leader), "
+                "discretised by the chain with second-order ghost nodes (issue 6).",
             )
         )
         pc, tc = d["paper_condition"], d["tight_condition"]
@@ -266,14 +321,16 @@ class Report:
         )
         out.append(
             (
-                "The paper's claims",
+                "The paper's claims" if "outputs" not in sc else "Claims",
                 ["claim", "holds", "evidence"],
                 [[c["claim"], fmt(c["holds"]), c["evidence"]] for c in d["theorems"]],
                 "",
             )
         )
         conv = d.get("convergence") or []
-        if conv:
+        if conv and "hinf" in conv[0]:
+            out.append(_general_convergence_section(conv))
+        elif conv:
             crows = [
                 [
                     fmt(r["n_agents"]),
@@ -396,6 +453,48 @@ _CSS = (
     "width:100%;border:1px solid #ddd}figcaption{font-size:.85rem;color:#555}footer{margin-top:"
     "3rem;font-size:.8rem;color:#777}"
 )
+
+
+def _general_rows(sc: dict[str, Any]) -> list[list[str]]:
+    """Model rows of the general class (only for scenarios that use it)."""
+    if "outputs" not in sc:
+        return []
+    net, anchor, leader = sc["network"], sc["anchor"], sc["leader"]
+    return [
+        ["reaction Λ", fmt(net["reaction"])],
+        ["advection B", fmt(net["advection"])],
+        [
+            "anchor end",
+            anchor["boundary"] + (f", R₀ = {fmt(anchor['robin'])}" if "robin" in anchor else ""),
+        ],
+        [
+            "leader end",
+            leader["boundary"] + (f", R₁ = {fmt(leader['robin'])}" if "robin" in leader else ""),
+        ],
+        ["outputs", ", ".join(f"w->{o.get('name', o['kind'])}" for o in sc["outputs"])],
+    ]
+
+
+def _general_convergence_section(
+    conv: list[dict[str, Any]],
+) -> tuple[str, list[str], list[list[str]], str]:
+    channels = list(conv[0]["hinf"])
+    header = ["N", "decay rate", "order"]
+    for ch in channels:
+        header += [f"H∞ {ch}", "order"]
+    rows = []
+    for r in conv:
+        row = [fmt(r["n_agents"]), fmt(r["decay_rate"]), fmt(r.get("decay_rate_order"))]
+        for ch in channels:
+            row += [fmt(r["hinf"][ch]), fmt(r["hinf_order"][ch])]
+        rows.append(row)
+    last = conv[-1]
+    refs = ", ".join(f"{ch} {fmt(last['hinf_analytic'][ch])}" for ch in channels)
+    text = (
+        f"PDE values: decay rate {fmt(last['decay_rate_analytic'])}; H∞ {refs}. Orders "
+        "log₂(e_N/e_2N) support the continuum reading; they are not a certificate of the PDE."
+    )
+    return ("Convergence in N (towards the PDE)", header, rows, text)
 
 
 def _describe_disturbance(spec: dict[str, Any]) -> str:

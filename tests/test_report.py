@@ -218,3 +218,28 @@ def test_html_report_renders_in_a_real_browser(paper_report, tmp_path: Path) -> 
     pixels = mpimg.imread(shot)
     assert pixels.shape[0] >= 2000 and pixels.shape[1] == 1280
     assert float(np.std(pixels[..., :3])) > 0.05  # text, tables and figures, not a blank page
+
+
+@pytest.mark.parametrize("name", ["reaction", "distributed_integral", "dirichlet_leader"])
+def test_general_scenario_report(name: str) -> None:
+    """Reference: the chain's decay rate and the H∞ of every channel converge at O(h²) to the
+    closed forms (issue 6; the integral's chain value is exactly I − h²/(12d), order 2),
+    except the Dirichlet leader's L2 gain, whose chain value (1 − h⁴)^{1/2}/(2d√30)
+    converges at order 4; the report renders every channel ``w->NAME``, with the same
+    cells in Markdown and HTML."""
+    path = Path(__file__).resolve().parent.parent / "examples" / f"{name}.toml"
+    scenario = cc.Scenario.from_toml(path)
+    report = build_report(scenario.certify(), convergence_sizes=(20, 40, 80))
+    md, page = report.to_markdown(), report.to_html()
+    for _title, _header, rows, _text in report.sections():
+        for row in rows:
+            for cell in row:
+                assert cell.replace("|", "\\|") in md and html.escape(cell) in page
+    for ch in scenario.network.channels:
+        assert f"H∞ {ch}" in md
+    for r in report.data["convergence"][1:]:
+        assert abs(r["decay_rate_order"] - 2.0) < 0.1
+        for ch, order in r["hinf_order"].items():
+            expected = 4.0 if name == "dirichlet_leader" else 2.0
+            assert order is not None and abs(order - expected) < 0.1, (ch, order)
+    assert "bode.png" in report.figures and "convergence.png" in report.figures
