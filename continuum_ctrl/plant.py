@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from .discretize import Chain, ChainOperators
+from .discretize import Chain, Operators
 from .errors import DenseSizeError, ParameterError
 from .model import FormationNetwork
 
@@ -40,6 +40,7 @@ __all__ = [
     "OUTPUT_KINDS",
     "SparseStateSpace",
     "closed_loop",
+    "default_outputs",
     "open_loop",
 ]
 
@@ -135,15 +136,27 @@ class SparseStateSpace:
         )
 
 
+def default_outputs(network: FormationNetwork) -> tuple[str, ...]:
+    """Output groups of the network's measured outputs: ``leader_error``, ``z`` (the L2
+    formation error) and each integral output by its name; ("leader_error", "z") for the
+    paper's network."""
+    groups = {"leader_error": "leader_error", "formation_error": "z"}
+    return tuple(groups.get(o.kind, o.name) for o in network.outputs)
+
+
 def _output_matrices(
-    ops: ChainOperators, outputs: Sequence[str]
+    ops: Operators, outputs: Sequence[str], network: FormationNetwork | None = None
 ) -> tuple[sp.csr_matrix, list[str]]:
     if isinstance(outputs, str):
         outputs = (outputs,)
-    unknown = [o for o in outputs if o not in OUTPUT_KINDS]
+    integrals = (
+        {} if network is None else {o.name: o for o in network.outputs if o.kind == "integral"}
+    )
+    valid = (*OUTPUT_KINDS, *integrals)
+    unknown = [o for o in outputs if o not in valid]
     if unknown or not outputs:
         raise ParameterError(
-            f"`outputs` must be a non-empty subset of {OUTPUT_KINDS}, got {list(outputs)}"
+            f"`outputs` must be a non-empty subset of {valid}, got {list(outputs)}"
         )
     if len(set(outputs)) != len(outputs):
         raise ParameterError(f"`outputs` lists a group twice: {list(outputs)}")
@@ -155,42 +168,48 @@ def _output_matrices(
         elif kind == "z":
             blocks.append(ops.C_z)
             labels += _labels("z", ops.n_states)
+        elif kind in integrals:
+            blocks.append(ops.output_matrix(integrals[kind]))
+            labels += _labels(kind, 2)
         else:
             blocks.append(sp.identity(ops.n_states, format="csr"))
             labels += _labels("agent_error", ops.n_states)
     return sp.vstack(blocks, format="csr"), labels
 
 
-def _state_labels(n_agents: int) -> tuple[str, ...]:
-    return tuple(f"y{a + 1}[{i}]" for a in range(2) for i in range(1, n_agents + 1))
+def _state_labels(nodes: Sequence[int] | NDArray[np.intp]) -> tuple[str, ...]:
+    """``y1[j]``, ``y2[j]`` for the state nodes j (agents 1..N in the paper's chain)."""
+    return tuple(f"y{a + 1}[{int(i)}]" for a in range(2) for i in nodes)
 
 
 def open_loop(
     network: FormationNetwork,
     n_agents: int | Chain,
     *,
-    outputs: Sequence[str] = ("leader_error", "z"),
+    outputs: Sequence[str] | None = None,
 ) -> SparseStateSpace:
     """The open-loop chain with inputs ``u[0], u[1]`` (leader) and ``w[0], w[1]`` (disturbance).
 
     Parameters
     ----------
     network : FormationNetwork
-        Supplies D (the gain K is not used in the open loop).
+        Supplies the operators (the gain K is not used in the open loop).
     n_agents : int or Chain
         Number of agents N (or the chain itself).
-    outputs : sequence of str
-        Output groups from :data:`OUTPUT_KINDS`, in order.
+    outputs : sequence of str, optional
+        Output groups from :data:`OUTPUT_KINDS` (and the network's integral outputs by
+        name), in order; default :func:`default_outputs`.
     """
-    ops = ChainOperators(n_agents, network.diffusion)
-    c, out_labels = _output_matrices(ops, outputs)
-    b = np.hstack([ops.B, ops.B])
+    ops = network.operators(n_agents)
+    outputs = default_outputs(network) if outputs is None else outputs
+    c, out_labels = _output_matrices(ops, outputs, network)
+    b = np.hstack([ops.B, ops.B_w])
     return SparseStateSpace(
         A=ops.A,
         B=b,
         C=c,
         D=np.zeros((c.shape[0], 4)),
-        state_labels=_state_labels(ops.chain.n_agents),
+        state_labels=_state_labels(ops.nodes),
         input_labels=("u[0]", "u[1]", "w[0]", "w[1]"),
         output_labels=tuple(out_labels),
         name="chain",
@@ -201,17 +220,19 @@ def closed_loop(
     network: FormationNetwork,
     n_agents: int | Chain,
     *,
-    outputs: Sequence[str] = ("leader_error", "z"),
+    outputs: Sequence[str] | None = None,
 ) -> SparseStateSpace:
-    """The chain under the leader law (13), u = −K y_N, with inputs ``w[0], w[1]`` (sparse)."""
-    ops = ChainOperators(n_agents, network.diffusion)
-    c, out_labels = _output_matrices(ops, outputs)
+    """The chain under the leader law (13), u = −K y_N (u = 0 at a Dirichlet leader), with
+    inputs ``w[0], w[1]`` (sparse)."""
+    ops = network.operators(n_agents)
+    outputs = default_outputs(network) if outputs is None else outputs
+    c, out_labels = _output_matrices(ops, outputs, network)
     return SparseStateSpace(
         A=ops.closed_loop_A(network.gain),
-        B=np.array(ops.B),
+        B=np.array(ops.B_w),
         C=c,
         D=np.zeros((c.shape[0], 2)),
-        state_labels=_state_labels(ops.chain.n_agents),
+        state_labels=_state_labels(ops.nodes),
         input_labels=("w[0]", "w[1]"),
         output_labels=tuple(out_labels),
         name="closed_loop",
@@ -237,22 +258,29 @@ def interconnected_closed_loop(
     network: FormationNetwork,
     n_agents: int | Chain,
     *,
-    outputs: Sequence[str] = ("leader_error", "z"),
+    outputs: Sequence[str] | None = None,
     max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES,
 ) -> control.StateSpace:
     """The closed loop built by ``control.interconnect`` from the plant and the leader law.
 
     The interconnection of a linear plant with a static gain is exact; the result agrees
-    with :func:`closed_loop` to rounding (checked in the tests).
+    with :func:`closed_loop` to rounding (checked in the tests). A Dirichlet leader's law
+    is u = 0 and measures nothing: its closed loop is :func:`closed_loop` itself.
     """
     import control
 
+    outputs = default_outputs(network) if outputs is None else outputs
+    leader = getattr(network, "leader_boundary", None)
+    if leader is not None and leader.dirichlet:
+        return closed_loop(network, n_agents, outputs=outputs).to_statespace(
+            max_dense_bytes=max_dense_bytes
+        )
     outs = list(outputs)
     if "leader_error" not in outs:
         outs = ["leader_error", *outs]
     plant_sparse = open_loop(network, n_agents, outputs=outs)
     plant = plant_sparse.to_statespace(max_dense_bytes=max_dense_bytes)
-    prefixes = {_LABEL_PREFIX[kind] for kind in outputs}
+    prefixes = {_LABEL_PREFIX.get(kind, kind) for kind in outputs}
     wanted = [lab for lab in plant_sparse.output_labels if lab.split("[")[0] in prefixes]
     sys = control.interconnect(
         [plant, leader_law_system(network)],

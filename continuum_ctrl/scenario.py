@@ -386,22 +386,18 @@ class Scenario:
         """Output times linspace(0, t_final, samples)."""
         return np.linspace(0.0, self.t_final, self.samples)
 
-    def sparse_plant(
-        self, *, outputs: tuple[str, ...] = ("leader_error", "z")
-    ) -> SparseStateSpace:
+    def sparse_plant(self, *, outputs: tuple[str, ...] | None = None) -> SparseStateSpace:
         """The open-loop chain (inputs u, w) in sparse form, any N."""
         return open_loop(self.network, self.chain, outputs=outputs)
 
-    def sparse_closed_loop(
-        self, *, outputs: tuple[str, ...] = ("leader_error", "z")
-    ) -> SparseStateSpace:
+    def sparse_closed_loop(self, *, outputs: tuple[str, ...] | None = None) -> SparseStateSpace:
         """The closed loop under the leader law (input w) in sparse form, any N."""
         return closed_loop(self.network, self.chain, outputs=outputs)
 
     def plant(
         self,
         *,
-        outputs: tuple[str, ...] = ("leader_error", "z"),
+        outputs: tuple[str, ...] | None = None,
         max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES,
     ) -> control.StateSpace:
         """The open-loop plant as a python-control ``StateSpace``.
@@ -415,7 +411,7 @@ class Scenario:
     def closed_loop(
         self,
         *,
-        outputs: tuple[str, ...] = ("leader_error", "z"),
+        outputs: tuple[str, ...] | None = None,
         max_dense_bytes: int = DEFAULT_MAX_DENSE_BYTES,
     ) -> control.StateSpace:
         """The closed loop under the leader law (9), built with ``control.interconnect``."""

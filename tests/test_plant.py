@@ -7,11 +7,14 @@ closed loop compared with python-control's ``interconnect``.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import control
 import numpy as np
 import pytest
 from numpy.typing import ArrayLike
 
+import continuum_ctrl as cc
 from continuum_ctrl import FormationNetwork, Scenario
 from continuum_ctrl.discretize import ChainOperators
 from continuum_ctrl.errors import DenseSizeError
@@ -206,3 +209,29 @@ def test_dense_size_error_is_clear() -> None:
         assert isinstance(info.value, MemoryError)
         assert "100 states" in str(info.value)
         assert "sparse" in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["reaction", "distributed_integral", "dirichlet_leader"])
+def test_general_plants_interconnect_and_dc_gain(name: str) -> None:
+    r"""Reference: the interconnection of plant and leader law is exact (equals the sparse
+    closed loop to rounding); and python-control's DC gain of the integral channel is the
+    chain's exact value (4 + k)/(12d(1 + k)) − h²/(12d) (trapezoid rule on the exact nodal
+    quadratic of d y'' + 1 = 0, y(0) = 0, y'(1) = −k y(1); see tests/test_general_gains.py)."""
+    path = Path(__file__).resolve().parent.parent / "examples" / f"{name}.toml"
+    sc = cc.Scenario.from_toml(path)
+    loop = sc.closed_loop()
+    sparse = sc.sparse_closed_loop()
+    np.testing.assert_allclose(loop.A, sparse.A.toarray(), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(loop.B, sparse.B)
+    assert list(loop.input_labels) == ["w[0]", "w[1]"]
+    plant = sc.plant()
+    assert list(plant.input_labels) == ["u[0]", "u[1]", "w[0]", "w[1]"]
+    if name == "distributed_integral":
+        idx = [loop.output_labels.index(f"mean_error[{j}]") for j in range(2)]
+        dc = np.asarray(control.dcgain(loop))[idx]
+        h, d = 1.0 / sc.n_agents, 0.015
+        ref = [(4 + k) / (12 * d * (1 + k)) - h**2 / (12 * d) for k in (5.0, 8.0)]
+        np.testing.assert_allclose(np.diag(dc), ref, rtol=1e-10)
+        assert abs(dc[0, 1]) < 1e-10 and abs(dc[1, 0]) < 1e-10
+    if name == "dirichlet_leader":
+        assert not any(lab.startswith("leader_error") for lab in loop.output_labels)
