@@ -170,7 +170,8 @@ def _configure_certify(parser: argparse.ArgumentParser) -> None:
         "--convergence",
         type=_int_list,
         metavar="N1,N2,...",
-        help="chain sizes of the report's convergence study (default 10,20,40,80,160)",
+        help="chain sizes of the convergence study in N (default with --out: "
+        "10,20,40,80,160); without --out it is added to the JSON and printed",
     )
     parser.add_argument(
         "--agents", type=int, metavar="N", help="override network.n_agents of the scenario"
@@ -211,6 +212,13 @@ def _run_certify(args: argparse.Namespace) -> int:
         report.data["scenario_file"] = str(args.scenario)
         written += report.write(out)
         payload = report.data
+    elif args.convergence is not None:
+        from .analysis.certificate import _json_ready
+        from .report import convergence_table
+
+        payload["convergence"] = _json_ready(
+            convergence_table(scenario, args.convergence, progress)
+        )
     progress("done", 1, 1)
     if target is not None:
         text = json.dumps(payload, indent=2, allow_nan=False, ensure_ascii=False)
@@ -220,8 +228,38 @@ def _run_certify(args: argparse.Namespace) -> int:
         status = cert.stability.status
         print(f"{scenario.name}: N = {scenario.n_agents} agents, stability {status}")
         print(f"  {cert.verdict}")
+        if out is None and args.convergence is not None:
+            print(_convergence_text(payload["convergence"]))
         print(f"  wrote {', '.join(str(p) for p in written)}")
     return EXIT_OK if cert.certified_stable else EXIT_NOT_CERTIFIED
+
+
+def _convergence_text(rows: list[dict[str, Any]]) -> str:
+    """The convergence table in N as aligned text (decay rate and H∞ per channel)."""
+    from .report import fmt
+
+    if rows and "hinf" in rows[0]:
+        channels = list(rows[0]["hinf"])
+        values = [[r["hinf"][c] for c in channels] for r in rows]
+        orders = [[r["hinf_order"][c] for c in channels] for r in rows]
+        refs = [rows[-1]["hinf_analytic"][c] for c in channels]
+    else:
+        channels = ["w->leader_error", "w->formation_error"]
+        values = [[r["hinf_leader"], r["hinf_formation"]] for r in rows]
+        orders = [[None, r.get("hinf_formation_order")] for r in rows]
+        refs = [rows[-1]["hinf_leader_analytic"], rows[-1]["hinf_formation_analytic"]]
+    head = ["N", "decay rate", "order"] + [x for c in channels for x in (f"H∞ {c}", "order")]
+    lines = [head]
+    for r, vals, ords in zip(rows, values, orders, strict=True):
+        cells = [fmt(r["n_agents"]), fmt(r["decay_rate"]), fmt(r.get("decay_rate_order"))]
+        lines.append(cells + [fmt(x) for v, o in zip(vals, ords, strict=True) for x in (v, o)])
+    lines.append(
+        ["PDE", fmt(rows[-1]["decay_rate_analytic"]), ""] + [x for v in refs for x in (fmt(v), "")]
+    )
+    widths = [max(len(line[i]) for line in lines) for i in range(len(head))]
+    return "\n".join(
+        "  " + "  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)) for line in lines
+    )
 
 
 def _load(args: argparse.Namespace) -> Any:

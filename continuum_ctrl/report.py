@@ -229,7 +229,13 @@ class Report:
                 ["mode", "chain eigenvalue", "PDE eigenvalue −dμ²"],
                 rows,
                 f"Decay rate of the chain {fmt(sp['decay_rate'])} (PDE: "
-                f"{fmt(sp['analytic_decay_rate'])}); computed {sp['method']}.",
+                f"{fmt(sp['analytic_decay_rate'])}); computed {sp['method']}."
+                + (
+                    ""
+                    if sp["stable"]
+                    else f" Unstable: the chain's slowest mode grows like e^(γt), "
+                    f"γ = {fmt(-sp['decay_rate'])}."
+                ),
             )
         )
         grows = []
@@ -530,7 +536,10 @@ def build_report(
 
     scenario = certificate.scenario
     data = certificate.to_dict()
+    from .analysis.certificate import _json_ready
+
     conv = convergence_table(scenario, convergence_sizes, progress) if convergence_sizes else []
+    conv = _json_ready(conv)  # an unstable PDE has H∞ = inf: JSON null, "unbounded" in text
     data["convergence"] = conv
     data = json.loads(json.dumps(data, allow_nan=False))  # exactly what the JSON file holds
     report = Report(data)

@@ -243,3 +243,51 @@ def test_general_scenario_report(name: str) -> None:
             expected = 4.0 if name == "dirichlet_leader" else 2.0
             assert order is not None and abs(order - expected) < 0.1, (ch, order)
     assert "bode.png" in report.figures and "convergence.png" in report.figures
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "[leader]\nK = [-2.0, 5.0]\n",  # the paper's chain with k < -1
+        "[network]\nreaction = [0.16, 0.16]\n[leader]\nboundary = 'dirichlet'\n"
+        "[disturbance]\nlocation = 'distributed'\n",  # λ = 0.16 > dπ² = 0.148
+    ],
+)
+def test_unstable_report_says_so_without_crashing(tmp_path: Path, text: str) -> None:
+    """Reference: an unstable PDE has H∞ = ∞ (JSON null, "unbounded" in the text); for
+    Dirichlet–Dirichlet reaction the growth rate is λ − dπ² = 0.16 − 0.015π² > 0 (closed form),
+    and for k = −2 the Robin root of the paper's case. The report is written and says
+    "unstable" with the chain's growth rate."""
+    import tomllib
+
+    scenario = cc.Scenario.from_dict(tomllib.loads(text))
+    report = build_report(scenario.certify(simulate=False), convergence_sizes=(10, 20))
+    md = report.to_markdown()
+    growth = report.data["stability_certificate"]["growth_rate"]
+    assert growth > 0 and f"γ = {fmt(growth)}" in md
+    assert "Not stable" in report.data["verdict"] and "unbounded" in md
+    if "reaction" in text:
+        pde = 0.16 - 0.015 * np.pi**2
+        assert report.data["spectrum"]["analytic_decay_rate"] == pytest.approx(-pde, rel=1e-12)
+    json.dumps(report.data, allow_nan=False)
+
+
+def test_certify_convergence_without_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Reference: the distributed-integral chain value is exactly (4 + k)/(12d(1 + k)) −
+    h²/(12d) (tests/test_general_gains.py), so its observed order is 2 to rounding; the table
+    goes to the JSON and to stdout."""
+    from continuum_ctrl import cli
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "distributed_integral.toml"
+    target = tmp_path / "c.json"
+    assert (
+        cli.main(["certify", str(path), "--json", str(target), "--convergence", "10,20,40"]) == 0
+    )
+    rows = json.loads(target.read_text())["convergence"]
+    assert [r["n_agents"] for r in rows] == [10, 20, 40]
+    for r in rows[1:]:
+        assert r["hinf_order"]["w->mean_error"] == pytest.approx(2.0, abs=1e-6)
+    out = capsys.readouterr().out
+    assert "H∞ w->mean_error" in out and "PDE" in out
