@@ -236,3 +236,37 @@ def test_unstable_robin_leader_eigenvalue() -> None:
     ax = axes(net)
     assert ax is not None
     assert axis_eigenvalues(ax[0], 1)[0] == pytest.approx(1e-3 + D * nu**2, rel=1e-12)
+
+
+def test_advection_leader_gain_converges_to_the_bvp() -> None:
+    r"""Reference: d y'' + b y' = 0, y(0) = 0, y'(1) = −k y(1) + 1 gives
+    :math:`y = A(1 - e^{-b\theta/d})` with
+    :math:`A = 1/((b/d)e^{-b/d} + k(1 - e^{-b/d}))`, so G(0) = A(1 − e^{−b/d}). The
+    leader channel is collocated in the weight e^{bθ/d}, so H∞ = G(0) (checked on a
+    frequency grid too); order 2 in N."""
+    d, b = 0.02, 0.03
+    net = ParabolicNetwork([d, d], [1.0, 2.0], advection=[b, b])
+    q = np.exp(-b / d)
+    ref = max((1 - q) / ((b / d) * q + k * (1 - q)) for k in (1.0, 2.0))
+    assert cc.analysis.gains.analytic_gain(net, "w->leader_error") == pytest.approx(ref, rel=1e-12)
+    assert cc.analysis.gains.analytic_gain(net, "w->formation_error") is None  # not proved
+    errors = [abs(hinf_norm(net, n).hinf - ref) for n in (20, 40, 80)]
+    orders = [np.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    assert all(abs(p - 2.0) < 0.1 for p in orders), (errors, orders)
+    ev = _Evaluator(channel_operator(net, 40, "w->leader_error"))
+    dc = ev.sigma_max(0.0)
+    assert max(ev.sigma_max(float(w)) for w in np.geomspace(1e-5, 1e4, 200)) <= dc * (1 + 1e-12)
+
+
+def test_marginal_neumann_neumann_is_not_certified() -> None:
+    """Reference: Neumann at both ends, Λ = 0, K = 0 has the constant mode with eigenvalue 0
+    exactly (the stencil is exact on constants): not exponentially stable, so the certificate
+    must say failed with growth rate 0 and unbounded gains, without crashing."""
+    net = ParabolicNetwork([D, D], anchor_boundary="neumann", disturbance_location="distributed")
+    sc = cc.Scenario(network=net, name="marginal")
+    cert = sc.certify()
+    data = cert.to_dict()
+    assert data["stability_certificate"]["status"] == "failed"
+    assert abs(data["stability_certificate"]["growth_rate"]) < 1e-12
+    assert all(g["status"] == "unbounded" for g in data["gains"].values())
+    assert cert.exit_status == 3

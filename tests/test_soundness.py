@@ -427,15 +427,6 @@ def test_truth_matches_the_analytic_dc_gain() -> None:
     assert truth(d, k, 7).clearly_stable
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AssertionError, cc.errors.ContinuumCtrlError, np.linalg.LinAlgError),
-    reason="BUG continuum_ctrl/analysis/spectrum.py SpectrumResult.stable is decay_rate > 0 "
-    "with no rounding band: a marginal loop (K = diag(-1, 5): eigenvalue exactly 0, computed "
-    "as -6.5e-17) counts as stable; then hinf_norm's ω = 0 factorisation raises "
-    "SimulationError (D = diag(0.1, 0.01), N = 5; the CLI calls it bad input, exit 2) or "
-    "certificate._theorem2 solves with the singular I + K (LinAlgError traceback, exit 1)",
-)
 @pytest.mark.parametrize(
     ("d", "n"), [(np.diag([0.1, 0.01]), 5), (np.diag([0.015, 0.015]), 10)], ids=["lu", "solve"]
 )

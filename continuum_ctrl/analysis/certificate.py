@@ -235,7 +235,8 @@ def certify(
     spectrum = closed_loop_spectrum(net, n)
     pc = paper_condition(net)
     tc = tight_condition(net, n) if n <= DENSE_CHECK_MAX_AGENTS else tight_condition(net, 2)
-    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=spectrum.decay_rate) for ch in channels}
+    rate = spectrum.decay_rate if spectrum.stable else min(spectrum.decay_rate, 0.0)
+    gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=rate) for ch in channels}
 
     lmis: list[LMICertificate] = []
     bounds: dict[str, LMICertificate | None] = {}
@@ -554,7 +555,9 @@ def _verdict(
     elif stab.status == "failed":
         parts.append(
             f"Not stable: the closed-loop chain of N = {n} agents is unstable "
-            f"(decay rate {spec.decay_rate:.6g} < 0); nothing is certified."
+            f"(decay rate {spec.decay_rate:.6g} "
+            f"{'< 0' if spec.decay_rate < 0 else '= 0 up to rounding: marginal'}); "
+            "nothing is certified."
         )
     else:
         parts.append(f"Stability of the chain of N = {n} agents is not certified: {stab.reason}")

@@ -43,6 +43,8 @@ class SpectrumResult:
     method : str
         "dense" or "shift-invert".
     n_agents : int
+    rounding : float
+        Eigenvalues within this distance of the imaginary axis are not called stable.
     """
 
     eigenvalues: NDArray[np.complex128]
@@ -51,11 +53,16 @@ class SpectrumResult:
     analytic_decay_rate: float | None
     method: str
     n_agents: int
+    rounding: float = 0.0
 
     @property
     def stable(self) -> bool:
-        """Exponentially stable chain (every eigenvalue in the open left half-plane)."""
-        return self.decay_rate > 0.0
+        """Exponentially stable chain: every eigenvalue left of −``rounding``.
+
+        ``rounding`` (100·n·ε·‖A‖₁) keeps an eigenvalue that is zero up to rounding (e.g. the
+        constant mode of a Neumann–Neumann chain, computed as ±1e-17) from counting as stable.
+        """
+        return self.decay_rate > self.rounding
 
     def to_dict(self, count: int = 6) -> dict[str, Any]:
         slow = self.eigenvalues[:count]
@@ -131,6 +138,7 @@ def closed_loop_spectrum(
         analytic_decay_rate=None if analytic is None else float(-analytic.max()),
         method=method,
         n_agents=ops.chain.n_agents,
+        rounding=float(100 * n * np.finfo(float).eps * abs(a).sum(axis=0).max()),
     )
 
 
