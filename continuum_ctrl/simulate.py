@@ -286,6 +286,9 @@ def simulate(
     anchor_forcing = ops.E @ network.anchor_offset
     g = np.column_stack([ops.B_w, anchor_forcing])
     leader_is_state = ops.nodes[-1] == chain.n_agents  # a Dirichlet leader sits at x̄(1)
+    # reported agents: the moving ones, plus a Dirichlet leader placed at x̄(1)
+    theta_out = np.asarray(ops.theta) if leader_is_state else np.append(ops.theta, 1.0)
+    target_out = network.formation.position(theta_out)
 
     def inputs(ts: FloatArray) -> FloatArray:
         vals = evaluate_disturbance(w, ts)
@@ -300,14 +303,16 @@ def simulate(
     except TypeError as exc:
         raise ParameterError(f"bad integrator option for method {cls.name!r}: {exc}") from exc
 
-    positions = np.empty((t.size, n, 2))
+    positions = np.empty((t.size, theta_out.size, 2))
     leader = np.empty((t.size, 2))
     l2 = np.empty(t.size)
     wts = ops.weights
 
     def record(k: int, y: FloatArray) -> None:
         err = ops.split(y)
-        positions[k] = err + target
+        positions[k, :n] = err + target
+        if not leader_is_state:
+            positions[k, n:] = target_out[n:]
         leader[k] = err[-1] if leader_is_state else 0.0
         l2[k] = np.sqrt(np.dot(wts, np.einsum("ij,ij->i", err, err)))
 
@@ -316,12 +321,12 @@ def simulate(
     )
     return SimulationResult(
         time=t,
-        theta=np.array(ops.theta),
+        theta=theta_out,
         positions=positions,
         leader_error=leader,
         formation_error=l2,
         disturbance=w_out,
-        target=target,
+        target=target_out,
         anchor=np.array(network.anchor),
         network=network,
         stats=stats,

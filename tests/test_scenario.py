@@ -801,7 +801,8 @@ def test_dirichlet_leader_simulation_settles_on_the_bvp_profile() -> None:
     sc = cc.Scenario.from_dict(tomllib.loads(text))
     res = sc.simulate()
     theta = res.theta
-    assert theta.size == 7  # agents 1..N-1 move, the leader is placed
+    assert theta.size == 8 and theta[-1] == 1.0  # agents 1..N-1 move, the leader is placed
+    np.testing.assert_array_equal(res.positions[:, -1], np.tile(res.target[-1], (3, 1)))
     y_inf = np.outer(theta * (1 - theta) / (2 * 0.015), [0.01, 0.02])
     np.testing.assert_allclose(res.errors[-1], y_inf, rtol=1e-8, atol=1e-12)
     np.testing.assert_array_equal(res.leader_error[-1], [0.0, 0.0])
