@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
 import scipy.sparse as sp
@@ -34,6 +35,9 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import as_int, as_matrix2, as_spd_matrix2, frozen_array
 from .errors import ParameterError
 from .terms import Boundary, OutputSpec, Profile
+
+if TYPE_CHECKING:
+    from .spectral import SpectralOperators
 
 __all__ = ["Chain", "ChainOperators", "Operators", "ParabolicChainOperators"]
 
@@ -481,5 +485,5 @@ class ParabolicChainOperators:
         return np.swapaxes(a, -1, -2).reshape((*a.shape[:-2], 2 * self.n_nodes))
 
 
-Operators = ChainOperators | ParabolicChainOperators
-"""Either chain-operator class: both expose A, B, B_w, E, C_leader, C_z, weights, nodes."""
+Operators = Union[ChainOperators, ParabolicChainOperators, "SpectralOperators"]
+"""Any operator class: each exposes A, B, B_w, E, C_leader, C_z, weights, nodes, theta."""

@@ -64,6 +64,9 @@ class ParabolicNetwork(FormationNetwork):
         b(θ) of a distributed disturbance (default constant 1); refused with "leader".
     outputs : sequence of OutputSpec or str, optional
         Default: leader error (unless the leader is Dirichlet) and formation error.
+    scheme : {"chain", "spectral"}
+        The discretisation :meth:`operators` builds: the N-agent chain, or
+        Legendre–Gauss–Lobatto collocation of degree N (:mod:`continuum_ctrl.spectral`).
     """
 
     advection: FloatArray
@@ -73,6 +76,7 @@ class ParabolicNetwork(FormationNetwork):
     disturbance_location: str
     disturbance_profile: Profile
     output_specs: tuple[OutputSpec, ...]
+    scheme: str
 
     def __init__(
         self,
@@ -88,8 +92,11 @@ class ParabolicNetwork(FormationNetwork):
         disturbance_location: str = "leader",
         disturbance_profile: Profile | Any = None,
         outputs: Sequence[OutputSpec | str] | None = None,
+        scheme: str = "chain",
     ) -> None:
         super().__init__(diffusion, gain, formation, anchor=anchor)
+        if scheme not in ("chain", "spectral"):
+            raise ParameterError(f"`network.scheme` must be 'chain' or 'spectral', got {scheme!r}")
         anchor_b = _boundary(anchor_boundary, "anchor.boundary")
         leader_b = _boundary(leader_boundary, "leader.boundary")
         if leader_b.kind not in LEADER_BOUNDARIES:  # pragma: no cover - same set today
@@ -133,13 +140,15 @@ class ParabolicNetwork(FormationNetwork):
         object.__setattr__(self, "disturbance_location", disturbance_location)
         object.__setattr__(self, "disturbance_profile", profile)
         object.__setattr__(self, "output_specs", specs)
+        object.__setattr__(self, "scheme", scheme)
 
     @property
     def is_paper_case(self) -> bool:
         """True when B = Λ = 0, Dirichlet anchor, Neumann leader, w at the leader, and the
         paper's two outputs: then every number equals the paper network's."""
         return (
-            not np.any(self.advection)
+            self.scheme == "chain"
+            and not np.any(self.advection)
             and not np.any(self.reaction)
             and self.anchor_boundary.kind == "dirichlet"
             and self.leader_boundary.kind == "neumann"
@@ -153,8 +162,14 @@ class ParabolicNetwork(FormationNetwork):
         return self.output_specs
 
     def operators(self, n_agents: int | Chain) -> Operators:
-        """:class:`~continuum_ctrl.discretize.ParabolicChainOperators` on N agents."""
-        return ParabolicChainOperators(
+        """:class:`~continuum_ctrl.discretize.ParabolicChainOperators` on N agents, or
+        :class:`~continuum_ctrl.spectral.SpectralOperators` of degree N."""
+        cls: Any = ParabolicChainOperators
+        if self.scheme == "spectral":
+            from .spectral import SpectralOperators
+
+            cls = SpectralOperators
+        return cls(
             n_agents,
             self.diffusion,
             advection=self.advection,
@@ -167,6 +182,15 @@ class ParabolicNetwork(FormationNetwork):
 
     def check_grid(self, n_agents: int) -> None:
         """Refuse profiles whose sample count does not fit N agents (naming the key)."""
+        if self.scheme == "spectral":
+            self.operators(n_agents)  # the spectral scheme refuses samples and large N
+            for o in self.output_specs:
+                if o.weight is not None and o.weight.polynomial is None:
+                    raise ParameterError(
+                        f"`outputs.{o.name}.weight` samples sit on the chain's grid; the "
+                        "spectral scheme needs 'constant', 'theta' or a number"
+                    )
+            return
         if self.disturbance_location == "distributed":
             self.disturbance_profile.check_grid(n_agents, "disturbance.profile")
         for o in self.output_specs:

@@ -13,7 +13,7 @@ misspelt keys are refused with the closest valid key.
     [network]
     n_agents = 10
     D = [0.015, 0.015]        # two numbers = diagonal, or [[d11, d12], [d21, d22]]
-    scheme = "chain"
+    scheme = "chain"          # "chain" (N agents) | "spectral" (LGL collocation, degree N)
     reaction = [0.0, 0.0]     # Λ in x_t = D x_θθ + B x_θ + Λ x + b(θ) w_d (issue 6)
     advection = [0.0, 0.0]    # B
 
@@ -107,7 +107,7 @@ _GENERAL_OPTIONAL = {"anchor": {"robin"}, "leader": {"robin"}, "disturbance": {"
 """Keys of the general class without a default (they need a non-default companion)."""
 _OUTPUT_KEYS = {"kind", "weight", "name"}
 _INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation": set()}
-SCHEMES = ("chain",)
+SCHEMES = ("chain", "spectral")
 
 
 def _suggest(key: object, options: list[str]) -> str:
@@ -209,9 +209,6 @@ class Scenario:
                 f"`network` must be a FormationNetwork, got {type(self.network).__name__}"
             )
         object.__setattr__(self, "n_agents", Chain(self.n_agents).n_agents)
-        check_grid = getattr(self.network, "check_grid", None)
-        if check_grid is not None:  # profiles sampled on the grid must fit N
-            check_grid(self.n_agents)
         if not isinstance(self.disturbance, Disturbance):
             raise ParameterError(
                 f"`disturbance` must be a Disturbance, got {type(self.disturbance).__name__}"
@@ -220,6 +217,11 @@ class Scenario:
         object.__setattr__(self, "samples", as_int("samples", self.samples, minimum=2))
         if self.scheme not in SCHEMES:
             raise ParameterError(f"`scheme` must be one of {list(SCHEMES)}, got {self.scheme!r}")
+        if getattr(self.network, "scheme", "chain") != self.scheme:
+            object.__setattr__(self, "network", _with_scheme(self.network, self.scheme))
+        check_grid = getattr(self.network, "check_grid", None)
+        if check_grid is not None:  # profiles sampled on the grid must fit N
+            check_grid(self.n_agents)
         if self.method not in ("auto", "exact", "radau"):
             raise ParameterError(
                 f"`method` must be 'auto', 'exact' or 'radau', got {self.method!r}"
@@ -250,7 +252,8 @@ class Scenario:
             general[section] = {k: v for k, v in given.items() if k in extra}
         outputs = data.get("outputs")
         try:
-            if outputs is not None or any(general.values()):
+            spectral = tables["network"]["scheme"] == "spectral"
+            if outputs is not None or any(general.values()) or spectral:
                 return cls._general_from_tables(tables, general, outputs, data, name)
             return cls._from_tables(tables, name)
         except ScenarioError:
@@ -338,6 +341,7 @@ class Scenario:
                 disturbance_location=_string("disturbance.location", g["disturbance"]["location"]),
                 disturbance_profile=g["disturbance"].get("profile"),
                 outputs=specs,
+                scheme=_string("network.scheme", t["network"]["scheme"]),
             )
         except ScenarioError:
             raise
@@ -495,6 +499,33 @@ class Scenario:
                 "initial": self.initial.to_dict(),
             },
         }
+
+
+def _with_scheme(network: FormationNetwork, scheme: str) -> FormationNetwork:
+    """The same network discretised by ``scheme`` (the scheme lives on the network, where
+    every analysis reads its operators)."""
+    from .parabolic import ParabolicNetwork
+
+    if isinstance(network, ParabolicNetwork):
+        return ParabolicNetwork(
+            network.diffusion,
+            network.gain,
+            network.formation,
+            anchor=network.anchor,
+            advection=network.advection,
+            reaction=network.reaction,
+            anchor_boundary=network.anchor_boundary,
+            leader_boundary=network.leader_boundary,
+            disturbance_location=network.disturbance_location,
+            disturbance_profile=network.disturbance_profile
+            if network.disturbance_location == "distributed"
+            else None,
+            outputs=network.outputs,
+            scheme=scheme,
+        )
+    return ParabolicNetwork(
+        network.diffusion, network.gain, network.formation, anchor=network.anchor, scheme=scheme
+    )
 
 
 def _string(key: str, value: Any) -> str:

@@ -487,7 +487,7 @@ BAD_FILES = [
         "[simulation]\nmethod = 'euler'", ("`simulation.method`", "'euler'"), id="method-unknown"
     ),
     pytest.param(
-        "[network]\nscheme = 'spectral'", ("`network.scheme`", "'spectral'"), id="scheme-unknown"
+        "[network]\nscheme = 'galerkin'", ("`network.scheme`", "'galerkin'"), id="scheme-unknown"
     ),
     pytest.param(
         "[network]\nD = [1, -1]", ("`network.D`", "positive definite"), id="D-indefinite"

@@ -47,7 +47,6 @@ from continuum_ctrl.analysis.lmi import (
     verify_bounded_real,
     verify_lyapunov,
 )
-from continuum_ctrl.scenario import SCHEMES
 
 _SLOW = os.environ.get("CONTINUUM_CTRL_SLOW", "") not in ("", "0")
 EXAMPLES = int(os.environ.get("CONTINUUM_CTRL_PROPERTY_EXAMPLES", "1000" if _SLOW else "25"))
@@ -183,7 +182,9 @@ cases = st.builds(
     k=gains(),
     n=st.integers(2, 12),
     structure=st.sampled_from(STRUCTURES),
-    scheme=st.sampled_from(SCHEMES),
+    # truth() is the chain built by hand; the spectral scheme is checked against closed
+    # forms in tests/test_spectral.py
+    scheme=st.just("chain"),
 )
 
 # hand-picked cases every run includes (hypothesis runs explicit examples first)

@@ -502,9 +502,9 @@ SCENARIO_API_CASES = [
         id="method",
     ),
     pytest.param(
-        lambda: cc.Scenario(scheme="spectral"),
+        lambda: cc.Scenario(scheme="galerkin"),
         ParameterError,
-        ("`scheme`", "'spectral'"),
+        ("`scheme`", "'galerkin'"),
         id="scheme",
     ),
     pytest.param(
