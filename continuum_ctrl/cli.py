@@ -335,7 +335,6 @@ def _configure_bode(parser: argparse.ArgumentParser) -> None:
 def _run_bode(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .model import FormationNetwork
     from .plotting import plot_bode
 
     scenario = _load(args)
@@ -351,7 +350,7 @@ def _run_bode(args: argparse.Namespace) -> int:
     nets = []
     for k in gains:
         try:
-            nets.append(FormationNetwork(base.diffusion, k, base.formation, anchor=base.anchor))
+            nets.append(base.with_gain(k))  # keeps a general network's terms and ends
         except ParameterError as exc:
             raise ParameterError(f"--K: {exc}") from exc
     fig = plot_bode(nets, scenario.n_agents)

@@ -139,6 +139,10 @@ class FormationNetwork:
         """The chain operators of this network on N agents."""
         return ChainOperators(n_agents, self.diffusion)
 
+    def with_gain(self, gain: ArrayLike) -> FormationNetwork:
+        """The same network under another leader gain K."""
+        return FormationNetwork(self.diffusion, gain, self.formation, anchor=self.anchor)
+
     # -- convenience accessors -------------------------------------------------------
     @property
     def gain(self) -> FloatArray:

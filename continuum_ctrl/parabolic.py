@@ -161,6 +161,35 @@ class ParabolicNetwork(FormationNetwork):
     def outputs(self) -> tuple[OutputSpec, ...]:
         return self.output_specs
 
+    def with_gain(self, gain: ArrayLike) -> ParabolicNetwork:
+        """The same network (terms, ends, disturbance, outputs, scheme) under another K."""
+        return self.replace(gain=gain)
+
+    def replace(self, **changes: Any) -> ParabolicNetwork:
+        """A copy with constructor arguments replaced (validated again)."""
+        kwargs: dict[str, Any] = {
+            "diffusion": self.diffusion,
+            "gain": self.gain,
+            "formation": self.formation,
+            "anchor": self.anchor,
+            "advection": self.advection,
+            "reaction": self.reaction,
+            "anchor_boundary": self.anchor_boundary,
+            "leader_boundary": self.leader_boundary,
+            "disturbance_location": self.disturbance_location,
+            "disturbance_profile": self.disturbance_profile
+            if self.disturbance_location == "distributed"
+            else None,
+            "outputs": self.output_specs,
+            "scheme": self.scheme,
+        }
+        unknown = sorted(set(changes) - set(kwargs))
+        if unknown:
+            raise ParameterError(f"unknown network argument(s) {unknown}; valid: {sorted(kwargs)}")
+        kwargs.update(changes)
+        d, k = kwargs.pop("diffusion"), kwargs.pop("gain")
+        return ParabolicNetwork(d, k, kwargs.pop("formation"), **kwargs)
+
     def operators(self, n_agents: int | Chain) -> Operators:
         """:class:`~continuum_ctrl.discretize.ParabolicChainOperators` on N agents, or
         :class:`~continuum_ctrl.spectral.SpectralOperators` of degree N."""

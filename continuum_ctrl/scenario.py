@@ -506,26 +506,11 @@ def _with_scheme(network: FormationNetwork, scheme: str) -> FormationNetwork:
     every analysis reads its operators)."""
     from .parabolic import ParabolicNetwork
 
-    if isinstance(network, ParabolicNetwork):
-        return ParabolicNetwork(
-            network.diffusion,
-            network.gain,
-            network.formation,
-            anchor=network.anchor,
-            advection=network.advection,
-            reaction=network.reaction,
-            anchor_boundary=network.anchor_boundary,
-            leader_boundary=network.leader_boundary,
-            disturbance_location=network.disturbance_location,
-            disturbance_profile=network.disturbance_profile
-            if network.disturbance_location == "distributed"
-            else None,
-            outputs=network.outputs,
-            scheme=scheme,
+    if not isinstance(network, ParabolicNetwork):
+        network = ParabolicNetwork(
+            network.diffusion, network.gain, network.formation, anchor=network.anchor
         )
-    return ParabolicNetwork(
-        network.diffusion, network.gain, network.formation, anchor=network.anchor, scheme=scheme
-    )
+    return network.replace(scheme=scheme)
 
 
 def _string(key: str, value: Any) -> str:

@@ -615,6 +615,13 @@ def sweep(
     SweepResult
     """
     net = scenario.network
+    if not net.is_paper_case:  # each point rebuilds FormationNetwork(D, K): it would drop Λ, B…
+        raise ParameterError(
+            f"sweep covers the paper's class (D, K, N on the chain) only; scenario "
+            f"{scenario.name!r} uses the general parabolic keys (reaction, advection, boundary "
+            "types, distributed disturbance, outputs or the spectral scheme), which a sweep "
+            "would silently drop"
+        )
     grid, k1, k2 = _gains(gains, net.gain)
     ds = _diffusions(diffusions, net.diffusion)
     ns = _sizes(n_agents, scenario.n_agents)

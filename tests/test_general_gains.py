@@ -270,3 +270,21 @@ def test_marginal_neumann_neumann_is_not_certified() -> None:
     assert abs(data["stability_certificate"]["growth_rate"]) < 1e-12
     assert all(g["status"] == "unbounded" for g in data["gains"].values())
     assert cert.exit_status == 3
+
+
+def test_bode_command_keeps_the_general_network(tmp_path: Path) -> None:
+    """Reference: the closed form (4 + k)/(12d(1 + k)) of the integral channel for each K of
+    --K: the figure's networks must be the scenario's (distributed w, integral output), not
+    the paper's network with that K."""
+    from continuum_ctrl import cli
+
+    net = _scenario("distributed_integral").network
+    for k in ((5.0, 8.0), (1.0, 1.0)):
+        wide = net.with_gain(k)
+        assert wide.channels == net.channels and wide.disturbance_location == "distributed"
+        g = cc.analysis.gains.analytic_gain(wide, "w->mean_error")
+        assert g == pytest.approx(max(_integral_gains(kk)[0] for kk in k), rel=1e-12)
+    out = tmp_path / "b.png"
+    path = str(EXAMPLES / "distributed_integral.toml")
+    assert cli.main(["bode", path, "--out", str(out), "--K", "5 8", "--K", "1 1", "--quiet"]) == 0
+    assert out.stat().st_size > 0

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from _refusal import refused
 
+import continuum_ctrl as cc
 import continuum_ctrl.analysis.gains as gains_module
 from continuum_ctrl import FormationNetwork, Scenario
 from continuum_ctrl.analysis.spectrum import closed_loop_spectrum
@@ -191,3 +192,13 @@ def test_sweep_arguments_refused() -> None:
         sweep(SCENARIO, diffusions=[[-1.0, 1.0]], executor="serial")
     with refused(ParameterError, "`chunksize`"):
         sweep(SCENARIO, executor="serial", chunksize=0)
+
+
+def test_sweep_refuses_general_networks() -> None:
+    """Reference: a sweep point is FormationNetwork(D, K); for a network with Λ (issue 6)
+    that would silently sweep a different PDE, so it is refused, naming the scenario."""
+    import tomllib
+
+    sc = cc.Scenario.from_dict(tomllib.loads("[network]\nreaction = [0.05, 0.05]\n"), name="r")
+    with pytest.raises(cc.ParameterError, match=r"sweep covers the paper's class.*'r'"):
+        sweep(sc, gains=([1.0], [1.0]), executor="serial")
