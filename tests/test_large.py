@@ -301,3 +301,22 @@ def test_large_certificate_arguments_refused() -> None:
         natural_bounded_real_certificate(net, 5, channel="w->y")
     with refused(ParameterError, "`scale`"):
         natural_bounded_real_certificate(net, 5, scale=-1.0)
+
+
+def test_natural_paths_refuse_general_networks() -> None:
+    """Reference: P = D⁻¹ ⊗ W is the paper chain's functional; for a network with a reaction
+    term (issue 6) these O(N) paths would analyse the wrong operator, so certificates come
+    back inconclusive with the reason, the estimate is None and the exact rate is refused.
+    (With Λ = 0.2 > dπ²/4 ≈ 0.037 and K = 0 the wider loop is even unstable.)"""
+    from continuum_ctrl.parabolic import ParabolicNetwork
+
+    net = ParabolicNetwork([0.015, 0.015], [0.0, 0.0], reaction=[0.2, 0.2])
+    for cert in (
+        natural_stability_certificate(net, 20),
+        natural_decay_rate_certificate(net, 20),
+        natural_bounded_real_certificate(net, 20),
+    ):
+        assert cert.status == "inconclusive" and "paper's chain" in cert.reason
+    assert natural_decay_estimate(net, 20) is None
+    with pytest.raises(ParameterError, match="paper's chain"):
+        self_adjoint_decay_rate(net, 20)

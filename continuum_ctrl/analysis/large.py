@@ -312,6 +312,7 @@ def natural_lyapunov_matrix(
     network: FormationNetwork, n_agents: int | Chain, *, scale: float = 1.0
 ) -> sp.csr_matrix:
     """P = scale·(D⁻¹ ⊗ W) (axis-major, sparse, one 2 × 2 block per agent; DESIGN.md §3)."""
+    _require_paper_case(network)
     ops = ChainOperators(n_agents, network.diffusion)
     dinv = np.linalg.inv(ops.diffusion)
     dinv = 0.5 * (dinv + dinv.T)
@@ -329,7 +330,20 @@ class _Chain:
     perm: NDArray[np.intp]
 
 
+_PAPER_ONLY = (
+    "the natural functional P = D⁻¹ ⊗ W and the banded paths of this module are for the "
+    "paper's chain (y_t = D y_θθ, fixed anchor, Neumann leader); this network is wider "
+    "(issue 6): use the spectrum and the dense LMIs"
+)
+
+
+def _require_paper_case(network: FormationNetwork) -> None:
+    if not network.is_paper_case:
+        raise ParameterError(f"`network`: {_PAPER_ONLY}")
+
+
 def _chain(network: FormationNetwork, n_agents: int | Chain) -> _Chain:
+    _require_paper_case(network)
     ops = ChainOperators(n_agents, network.diffusion)
     n = ops.chain.n_agents
     perm = agent_major_order(n)
@@ -406,6 +420,16 @@ def natural_stability_certificate(
         ``kind="lyapunov"``, ``structure="natural (D⁻¹⊗W)"``, ``solver="none"``;
         ``margin`` = μ/‖AᵀP + PA‖∞; ``P`` the dense axis-major P for small chains.
     """
+    if not network.is_paper_case:
+        return _certificate(
+            "lyapunov",
+            None,
+            "natural (D⁻¹⊗W)",
+            "inconclusive",
+            _PAPER_ONLY,
+            time.perf_counter(),
+            Chain(n_agents).n_agents if isinstance(n_agents, int) else n_agents.n_agents,
+        )
     t0 = time.perf_counter()
     ch = _chain(network, n_agents)
     structure = "natural (D⁻¹⊗W)"
@@ -470,6 +494,16 @@ def natural_decay_rate_certificate(
     LMICertificate
         ``kind="decay_rate"``, ``value`` the verified α, ``solver_value`` the estimate.
     """
+    if not network.is_paper_case:
+        return _certificate(
+            "decay_rate",
+            None,
+            "natural (D⁻¹⊗W)",
+            "inconclusive",
+            _PAPER_ONLY,
+            time.perf_counter(),
+            Chain(n_agents).n_agents if isinstance(n_agents, int) else n_agents.n_agents,
+        )
     t0 = time.perf_counter()
     ch = _chain(network, n_agents)
     structure = "natural (D⁻¹⊗W)"
@@ -525,9 +559,11 @@ def natural_decay_estimate(network: FormationNetwork, n_agents: int | Chain) -> 
     :math:`\alpha = \tfrac12\lambda_{\min}(-(A^TP_0 + P_0A), P_0)` by subspace iteration,
     O(N). It is a lower bound of the spectral decay rate (the :math:`P_0`-norm decays at
     rate α), equal to it for symmetric K. None when :math:`-(A^TP_0 + P_0A)` has no
-    Cholesky factor (then :math:`P_0` proves nothing). Use
-    :func:`natural_decay_rate_certificate` for a verified value.
+    Cholesky factor (then :math:`P_0` proves nothing), and for networks beyond the paper's
+    case. Use :func:`natural_decay_rate_certificate` for a verified value.
     """
+    if not network.is_paper_case:
+        return None
     ch = _chain(network, n_agents)
     q, _, _ = _lyapunov_terms(ch.a, ch.p0)
     h = (-q).tocsr()
@@ -749,6 +785,11 @@ def natural_bounded_real_certificate(
     if scale is not None and not (np.isfinite(scale) and scale > 0):
         raise ParameterError(f"`scale` must be a finite number > 0, got {scale!r}")
     t0 = time.perf_counter()
+    if not network.is_paper_case:
+        n_ag = n_agents if isinstance(n_agents, int) else n_agents.n_agents
+        return _certificate(
+            "bounded_real", channel, "natural (c·D⁻¹⊗W)", "inconclusive", _PAPER_ONLY, t0, n_ag
+        )
     ch = _chain(network, n_agents)
     structure = "natural (c·D⁻¹⊗W)"
     op = channel_operator(network, ch.n_agents, channel)
