@@ -29,6 +29,7 @@ from scipy.integrate import quad
 
 from ..discretize import ChainOperators
 from ..disturbances import Disturbance
+from ..errors import ParameterError
 from ..model import FormationNetwork
 from .lmi import verify_bounded_real, verify_lyapunov
 
@@ -137,6 +138,14 @@ def tight_condition(network: FormationNetwork, n_agents: int) -> TightCondition:
     return TightCondition(lam, lam > -2.0, verified, margin, ops.chain.n_agents)
 
 
+def _require_paper_case(network: FormationNetwork) -> None:
+    if not network.is_paper_case:
+        raise ParameterError(
+            "`network`: the paper's (15) and its functionals concern y_t = D y_θθ with a fixed "
+            "anchor and a Neumann leader on the chain; this network is wider (issue 6)"
+        )
+
+
 def _difference_operator(ops: ChainOperators) -> FloatArray:
     """G with ‖G y‖² = Σ_{i=1}^{N} |y_i − y_{i−1}|²/h (y₀ = 0): the discrete ∫|y_θ|²."""
     n, h = ops.chain.n_agents, ops.chain.h
@@ -158,6 +167,7 @@ def dissipation_inequality(network: FormationNetwork, n_agents: int) -> tuple[bo
 
     so it holds iff the largest eigenvalue of that matrix is ≤ 0 (up to rounding).
     """
+    _require_paper_case(network)
     pc = paper_condition(network)
     ops = ChainOperators(n_agents, network.diffusion)
     a = ops.closed_loop_A(network.gain).toarray()
@@ -208,6 +218,7 @@ def functional_gain_bound(
     The scale c > 0 is optimised by a bounded scalar search on log c; each γ(c) is the
     verified value of :func:`continuum_ctrl.analysis.lmi.verify_bounded_real`.
     """
+    _require_paper_case(network)
     from scipy.optimize import minimize_scalar
 
     from .gains import channel_operator
