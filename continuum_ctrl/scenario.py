@@ -155,8 +155,10 @@ class InitialCondition:
     def positions(self, network: FormationNetwork, chain: Chain) -> FloatArray:
         """x₀ of the moving agents (the chain's state nodes: agents 1..N in the paper)."""
         ops = network.operators(chain)
-        if self.kind == "gaussian":
-            return gaussian_positions(ops.n_nodes, seed=self.seed, mean=self.mean, std=self.std)
+        if self.kind == "gaussian":  # (a Dirichlet–Dirichlet chain of N = 2 moves one agent)
+            m = ops.n_nodes
+            x0 = gaussian_positions(max(m, 2), seed=self.seed, mean=self.mean, std=self.std)
+            return x0[:m]  # the first m rows of the same seeded stream
         if self.kind == "zero":
             return np.zeros((ops.n_nodes, 2))
         return network.formation.position(ops.theta)

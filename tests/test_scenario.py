@@ -815,3 +815,18 @@ def test_simulating_a_formation_that_is_no_equilibrium_is_refused() -> None:
     sc = cc.Scenario.from_dict(tomllib.loads("[network]\nreaction = [0.05, 0.05]\n"))
     with pytest.raises(cc.ParameterError, match=r"`formation.coefficients`.*not an equilibrium"):
         sc.simulate()
+
+
+def test_dirichlet_both_ends_with_one_moving_agent() -> None:
+    """Reference: N = 2 with y(0) = y(1) = 0 leaves one agent at θ = ½; for a constant
+    distributed w̄ its steady state is the BVP's θ(1 − θ)w̄/(2d) = w̄/(8d), exact on the
+    chain (central differences are exact on quadratics)."""
+    import tomllib
+
+    text = (
+        "[network]\nn_agents = 2\n[leader]\nboundary = 'dirichlet'\n[disturbance]\n"
+        "location = 'distributed'\nkind = 'constant'\nvalue = [0.01, 0.02]\n"
+        "[simulation]\nt_final = 200.0\nsamples = 2\n"
+    )
+    res = cc.Scenario.from_dict(tomllib.loads(text)).simulate()
+    np.testing.assert_allclose(res.errors[-1, 0], [0.01 / 0.12, 0.02 / 0.12], rtol=1e-9)
