@@ -260,13 +260,16 @@ def test_advection_leader_gain_converges_to_the_bvp() -> None:
 
 def test_marginal_neumann_neumann_is_not_certified() -> None:
     """Reference: Neumann at both ends, Λ = 0, K = 0 has the constant mode with eigenvalue 0
-    exactly (the stencil is exact on constants): not exponentially stable, so the certificate
-    must say failed with growth rate 0 and unbounded gains, without crashing."""
+    exactly (the stencil is exact on constants): not exponentially stable, so nothing may be
+    certified ("failed" or, where the rounding band leaves the sign undecided,
+    "inconclusive"), the growth rate is 0 to rounding and the gains are unbounded — without
+    crashing."""
     net = ParabolicNetwork([D, D], anchor_boundary="neumann", disturbance_location="distributed")
     sc = cc.Scenario(network=net, name="marginal")
     cert = sc.certify()
     data = cert.to_dict()
-    assert data["stability_certificate"]["status"] == "failed"
+    assert data["stability_certificate"]["status"] in ("failed", "inconclusive")
+    assert not data["spectrum"]["stable"]
     assert abs(data["stability_certificate"]["growth_rate"]) < 1e-12
     assert all(g["status"] == "unbounded" for g in data["gains"].values())
     assert cert.exit_status == 3
