@@ -126,6 +126,32 @@ def test_bounded_real_agrees_with_dense_verification(
     assert cert.value >= hinf_norm(net, n, channel=channel).hinf * (1 - 1e-12)
 
 
+@pytest.mark.parametrize(("d", "k"), [(D_PAPER, K_PAPER), (D_FULL, K_FULL), (D_PAPER, [0, 0])])
+@pytest.mark.parametrize("channel", CHANNELS)
+def test_paper_weighting_agrees_with_the_dense_functional_bound(
+    d: np.ndarray, k: object, channel: str
+) -> None:
+    r"""weighting="paper" (P = c·(I ⊗ W)): the banded search gives the dense search's γ.
+
+    Reference: an independent computation, ``analysis.paper.functional_gain_bound`` below
+    its dense threshold (a grid plus Brent search over log c, each γ(c) verified by dense
+    eigenvalues in ``analysis.lmi.verify_bounded_real``, δ ladder from 1e-9): both are
+    verified upper bounds of the same optimum over c, so they agree to ~1e-7 relative
+    (δ and the searches' tolerances). Both must be ≥ the chain's H∞ norm.
+    """
+    from continuum_ctrl.analysis.paper import functional_gain_bound
+
+    n = 30
+    net = FormationNetwork(d, k)
+    cert = natural_bounded_real_certificate(net, n, channel=channel, weighting="paper")
+    assert cert.status == "verified", cert.reason
+    assert cert.structure == "natural (c·I⊗W)"
+    dense = functional_gain_bound(net, n, channel=channel, weighting="paper")
+    assert dense is not None and cert.value is not None
+    assert cert.value == pytest.approx(dense, rel=1e-6)
+    assert min(cert.value, dense) >= hinf_norm(net, n, channel=channel).hinf * (1 - 1e-12)
+
+
 @pytest.mark.parametrize(("d", "k"), [*CASES, (D_FULL, [[1.0, 4.0], [-4.0, 1.0]])])
 def test_leader_bound_has_the_closed_form(d: np.ndarray, k: np.ndarray) -> None:
     r"""Leader channel: the optimal c gives γ = 1/(1 + ½λmin(K + Kᵀ)), for any D and N.

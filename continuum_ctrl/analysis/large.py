@@ -64,6 +64,7 @@ from .lmi import LMICertificate
 
 __all__ = [
     "DENSE_P_MAX_STATES",
+    "WEIGHTINGS",
     "BandedCheck",
     "agent_major_order",
     "natural_bounded_real_certificate",
@@ -308,14 +309,36 @@ def _inverse_iteration(h: Any, band: FloatArray, mass: Any = None) -> float | No
 
 
 # -- the natural functional ------------------------------------------------------------
+WEIGHTINGS = ("D-inverse", "paper")
+"""The chain's natural functionals (DESIGN.md §3): P₀ = D⁻¹ ⊗ W and the paper's I ⊗ W."""
+
+
+def _weighting(weighting: str) -> str:
+    if weighting not in WEIGHTINGS:
+        raise ParameterError(f"`weighting` must be one of {list(WEIGHTINGS)}, got {weighting!r}")
+    return weighting
+
+
 def natural_lyapunov_matrix(
-    network: FormationNetwork, n_agents: int | Chain, *, scale: float = 1.0
+    network: FormationNetwork,
+    n_agents: int | Chain,
+    *,
+    scale: float = 1.0,
+    weighting: str = "D-inverse",
 ) -> sp.csr_matrix:
-    """P = scale·(D⁻¹ ⊗ W) (axis-major, sparse, one 2 × 2 block per agent; DESIGN.md §3)."""
+    """P = scale·(D⁻¹ ⊗ W), or scale·(I ⊗ W) for ``weighting="paper"`` (DESIGN.md §3).
+
+    Axis-major and sparse, one 2 × 2 block per agent. I ⊗ W is twice the discrete form of
+    the paper's V = ½∫|y|² dθ (the factor is absorbed by ``scale``).
+    """
     ops = ChainOperators(n_agents, network.diffusion)
-    dinv = np.linalg.inv(ops.diffusion)
-    dinv = 0.5 * (dinv + dinv.T)
-    base = sp.kron(sp.csr_matrix(dinv), sp.diags(ops.chain.weights), format="csr")
+    left: FloatArray
+    if _weighting(weighting) == "paper":
+        left = np.eye(2)
+    else:
+        dinv = np.linalg.inv(ops.diffusion)
+        left = 0.5 * (dinv + dinv.T)
+    base = sp.kron(sp.csr_matrix(left), sp.diags(ops.chain.weights), format="csr")
     return (base * float(scale)).tocsr()
 
 
@@ -329,12 +352,14 @@ class _Chain:
     perm: NDArray[np.intp]
 
 
-def _chain(network: FormationNetwork, n_agents: int | Chain) -> _Chain:
+def _chain(
+    network: FormationNetwork, n_agents: int | Chain, weighting: str = "D-inverse"
+) -> _Chain:
     ops = ChainOperators(n_agents, network.diffusion)
     n = ops.chain.n_agents
     perm = agent_major_order(n)
     a = ops.closed_loop_A(network.gain)[perm][:, perm].tocsr()
-    p0 = natural_lyapunov_matrix(network, ops.chain)[perm][:, perm].tocsr()
+    p0 = natural_lyapunov_matrix(network, ops.chain, weighting=weighting)[perm][:, perm].tocsr()
     return _Chain(n, a, p0, perm)
 
 
@@ -695,6 +720,7 @@ def natural_bounded_real_certificate(
     *,
     channel: str = "w->leader_error",
     scale: float | None = None,
+    weighting: str = "D-inverse",
 ) -> LMICertificate:
     r"""A verified L2-gain bound γ ≥ ‖H‖∞ from :math:`P = c\,(D^{-1} \otimes W)`, O(N).
 
@@ -735,11 +761,17 @@ def natural_bounded_real_certificate(
         One of :data:`continuum_ctrl.analysis.gains.CHANNELS`.
     scale : float, optional
         Use this c instead of searching.
+    weighting : {"D-inverse", "paper"}
+        The family c·P₀: P₀ = D⁻¹ ⊗ W (default) or the paper's functional P₀ = I ⊗ W
+        (DESIGN.md §3). The search and the check are the same; with I ⊗ W the LMI matrices
+        have bandwidth 3 (4 with the disturbance rows), and −(AᵀP₀ + P₀A) ≻ 0 — needed
+        for any finite γ — holds only under conditions like the paper's.
 
     Returns
     -------
     LMICertificate
-        ``kind="bounded_real"``, ``structure="natural (c·D⁻¹⊗W)"``, ``solver="none"``,
+        ``kind="bounded_real"``, ``structure="natural (c·D⁻¹⊗W)"`` (or ``"natural
+        (c·I⊗W)"``), ``solver="none"``,
         ``value`` the verified γ, ``solver_value`` the unverified γ(c), ``margin`` the
         proved λmin of the negated block over its ∞-norm; status "verified" or
         "inconclusive" with the reason.
@@ -749,8 +781,9 @@ def natural_bounded_real_certificate(
     if scale is not None and not (np.isfinite(scale) and scale > 0):
         raise ParameterError(f"`scale` must be a finite number > 0, got {scale!r}")
     t0 = time.perf_counter()
-    ch = _chain(network, n_agents)
-    structure = "natural (c·D⁻¹⊗W)"
+    ch = _chain(network, n_agents, _weighting(weighting))
+    label = "D⁻¹ ⊗ W" if weighting == "D-inverse" else "I ⊗ W"
+    structure = f"natural (c·{label.replace(' ', '')})"
     op = channel_operator(network, ch.n_agents, channel)
     b = np.asarray(op.B[ch.perm], dtype=float)
     c_mat = sp.csr_matrix(op.C.tocsc()[:, ch.perm])
@@ -764,7 +797,7 @@ def natural_bounded_real_certificate(
                 channel,
                 structure,
                 "inconclusive",
-                "−(AᵀP₀ + P₀A) has no Cholesky factor: no c·(D⁻¹ ⊗ W) satisfies the LMI",
+                f"−(AᵀP₀ + P₀A) has no Cholesky factor: no c·({label}) satisfies the LMI",
                 t0,
                 ch.n_agents,
             )
@@ -776,14 +809,14 @@ def natural_bounded_real_certificate(
                 channel,
                 structure,
                 "inconclusive",
-                "no c·(D⁻¹ ⊗ W) with a finite γ was found",
+                f"no c·({label}) with a finite γ was found",
                 t0,
                 ch.n_agents,
             )
         c = float(np.exp(log_c))
     else:
         c = float(scale)
-    return _verify_bounded_real(ch, b, c_mat, ctc, c, channel, structure, t0)
+    return _verify_bounded_real(ch, b, c_mat, ctc, c, channel, structure, t0, label)
 
 
 def _search_log_scale(gamma2: _GammaOfScale, log_c_min: float) -> float | None:
@@ -821,13 +854,14 @@ def _verify_bounded_real(
     channel: str,
     structure: str,
     t0: float,
+    label: str = "D⁻¹ ⊗ W",
 ) -> LMICertificate:
     """Check P = fl(c·P₀) ≻ 0 and the bounded-real block ≺ 0 for the smallest γ that passes."""
     kind = "bounded_real"
     p = (ch.p0 * c).tocsr()
     pcheck = verify_banded_positive_definite(p, None, 1)
     if not pcheck.ok:
-        why = f"P = {c:.6g}·(D⁻¹ ⊗ W): {pcheck.reason}"
+        why = f"P = {c:.6g}·({label}): {pcheck.reason}"
         return _certificate(kind, channel, structure, "inconclusive", why, t0, ch.n_agents)
     q, f, terms = _lyapunov_terms(ch.a, p)
     h = (-(q + ctc)).tocsr()
@@ -859,7 +893,7 @@ def _verify_bounded_real(
                 channel,
                 structure,
                 "verified",
-                f"γ = {gamma:.10g} proved by P = c·(D⁻¹ ⊗ W), c = {c:.10g}: P ≻ 0 and the "
+                f"γ = {gamma:.10g} proved by P = c·({label}), c = {c:.10g}: P ≻ 0 and the "
                 f"bounded-real block ≺ 0 by banded Cholesky (bandwidth {check.bandwidth}), "
                 f"γ² = γ²(c)·(1 + {delta:g})",
                 t0,

@@ -33,6 +33,7 @@ from ..model import FormationNetwork
 from .lmi import verify_bounded_real, verify_lyapunov
 
 __all__ = [
+    "DENSE_MAX_STATES",
     "Claim",
     "PaperCondition",
     "TightCondition",
@@ -45,6 +46,10 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+DENSE_MAX_STATES = 400
+"""Solver-free checks of a fixed functional are dense (eigenvalues) up to this many
+states and banded (O(N), :mod:`.large`) beyond."""
 
 
 @dataclass(frozen=True)
@@ -121,17 +126,22 @@ def tight_condition(network: FormationNetwork, n_agents: int) -> TightCondition:
 
     On the chain, with P = D⁻¹ ⊗ W, ``AᵀP + PA`` is the quadratic form of
     −2(Σ|Δy|²/h + y_Nᵀ sym(K) y_N); it is verified (no solver) with the rounding margin of
-    :func:`continuum_ctrl.analysis.lmi.verify_lyapunov` for small enough chains.
+    :func:`continuum_ctrl.analysis.lmi.verify_lyapunov` up to :data:`DENSE_MAX_STATES`
+    states, and by the banded Cholesky check of
+    :func:`continuum_ctrl.analysis.large.natural_stability_certificate` (O(N)) beyond.
     """
     k = network.gain
     lam = float(np.linalg.eigvalsh(k + k.T)[0])
     ops = ChainOperators(n_agents, network.diffusion)
-    verified: bool | None = None
-    margin: float | None = None
-    if ops.n_states <= 2000:
+    if ops.n_states <= DENSE_MAX_STATES:
         p = np.kron(np.linalg.inv(network.diffusion), np.diag(ops.chain.weights))
         check = verify_lyapunov(ops.closed_loop_A(k), p)
         verified, margin = check.ok, check.margin
+    else:
+        from .large import natural_stability_certificate
+
+        cert = natural_stability_certificate(network, ops.chain)
+        verified, margin = cert.verified, cert.margin
     return TightCondition(lam, lam > -2.0, verified, margin, ops.chain.n_agents)
 
 
@@ -203,16 +213,24 @@ def functional_gain_bound(
     """The best γ a fixed functional c·P₀ proves on the chain (no solver, verified).
 
     ``weighting`` is "paper" (P₀ = I ⊗ W, the paper's V) or "D-inverse" (P₀ = D⁻¹ ⊗ W).
-    The scale c > 0 is optimised by a bounded scalar search on log c; each γ(c) is the
-    verified value of :func:`continuum_ctrl.analysis.lmi.verify_bounded_real`.
+    Up to :data:`DENSE_MAX_STATES` states the scale c > 0 is optimised by a bounded scalar
+    search on log c, each γ(c) the verified value of
+    :func:`continuum_ctrl.analysis.lmi.verify_bounded_real` (dense); beyond, the O(N)
+    search and banded check of
+    :func:`continuum_ctrl.analysis.large.natural_bounded_real_certificate` give it.
     """
     from scipy.optimize import minimize_scalar
 
     from .gains import channel_operator
 
     op = channel_operator(network, n_agents, channel)
-    if op.A.shape[0] > 2000:
-        return None
+    if op.A.shape[0] > DENSE_MAX_STATES:
+        from .large import natural_bounded_real_certificate
+
+        cert = natural_bounded_real_certificate(
+            network, n_agents, channel=channel, weighting=weighting
+        )
+        return cert.value if cert.verified else None
     ops = ChainOperators(n_agents, network.diffusion)
     w = np.diag(ops.chain.weights)
     base = np.kron(np.eye(2) if weighting == "paper" else np.linalg.inv(network.diffusion), w)
