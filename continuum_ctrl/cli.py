@@ -177,9 +177,11 @@ def _configure_certify(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--structure",
-        choices=("auto", "dense", "block-diagonal"),
+        choices=("auto", "dense", "block-diagonal", "natural"),
         default="auto",
-        help="LMI variable P: dense (small N) or one 2x2 block per agent (default: auto)",
+        help="Lyapunov matrix P: dense or block-diagonal (LMIs solved by cvxpy, N <= 500), or "
+        "natural (P = c*inv(D) (x) W, O(N), no solver); auto: dense up to N = 12, "
+        "block-diagonal up to 200, natural beyond",
     )
     parser.add_argument(
         "--no-simulate",
@@ -353,6 +355,7 @@ COMMANDS: tuple[Command, ...] = (
         examples=(
             "continuum-ctrl certify examples/paper.toml --out out/report",
             "continuum-ctrl certify examples/paper.toml --json cert.json --agents 50",
+            "continuum-ctrl certify examples/paper.toml --json big.json --agents 10000",
         ),
         configure=_configure_certify,
         run=_run_certify,

@@ -272,6 +272,16 @@ class Report:
                 "",
             )
         )
+        skipped = d.get("skipped") or []
+        if skipped:
+            out.append(
+                (
+                    "Not computed at this size",
+                    ["part", "reason"],
+                    [[s["part"], s["reason"]] for s in skipped],
+                    "Dense-only parts are skipped or replaced by the O(N) route at large N.",
+                )
+            )
         conv = d.get("convergence") or []
         if conv:
             crows = [

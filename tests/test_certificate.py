@@ -280,3 +280,79 @@ def test_certify_structure_refused() -> None:
     """An unknown ``structure`` is refused naming the argument (STYLE.md §6)."""
     with refused(ParameterError, "`structure`", "'sparse'"):
         Scenario(n_agents=4).certify(structure="sparse", simulate=False)
+
+
+def test_large_chain_uses_the_natural_certificates() -> None:
+    r"""N = 1200 (structure "auto"): O(N) natural certificates; every section present.
+
+    References: DESIGN.md §2 — ‖w → leader error‖∞ = 1/(1 + k_min) = 1/6 exactly on the
+    chain (its DC profile is exact), and the closed form of the natural bounded-real search
+    for the leader channel, γ = 1/(1 + ½λmin(K + Kᵀ)) = 1/6 (``analysis.large``): the
+    verified bound must be ≥ the H∞ value and within 1e-3 relative of it (issue 5). The
+    formation bound must be ≥ its H∞ value √(1/3 + h²/6)/6 (the chain's exact DC profile).
+    The tight condition is checked on this chain (n_agents = N), and the parts that are not
+    computed at this size are listed with a reason.
+    """
+    n = 1200
+    cert = Scenario(n_agents=n).certify(simulate=False)
+    out = _json(cert)
+    for section, keys in SECTIONS.items():
+        assert keys <= set(out[section]), section
+    assert out["stability_certificate"]["status"] == "verified"
+    assert "banded Cholesky" in out["stability_certificate"]["method"]
+    assert cert.exit_status == 0
+    assert {c["structure"] for c in out["lmi"]} == {"natural (D⁻¹⊗W)", "natural (c·D⁻¹⊗W)"}
+    assert all(c["status"] == "verified" and c["solver"] == "none" for c in out["lmi"])
+    lead, form = out["gains"]["w->leader_error"], out["gains"]["w->formation_error"]
+    assert lead["hinf"] == pytest.approx(1 / 6, rel=1e-9)
+    assert lead["status"] == "verified"
+    assert lead["hinf"] <= lead["upper_bound"] <= lead["hinf"] * (1 + 1e-3)
+    assert form["hinf"] == pytest.approx(np.sqrt(1 / 3 + 1 / (6 * n**2)) / 6, rel=1e-9)
+    assert form["status"] == "verified" and form["upper_bound"] >= form["hinf"]
+    assert out["tight_condition"]["n_agents"] == n
+    assert out["tight_condition"]["chain_verified"] is True
+    pb = out["paper_bounds"]["w->leader_error"]
+    assert pb["D_inverse_V_bound"] == lead["upper_bound"] and pb["lmi_optimal_bound"] is None
+    parts = {s["part"]: s["reason"] for s in out["skipped"]}
+    assert "N = 1200 > 200" in parts["lmi: cvxpy + Clarabel (dense or block-diagonal P)"]
+    assert "N = 1000" in parts["theorems: (15) as a matrix inequality"]
+    claim15 = next(c for c in out["theorems"] if c["claim"].startswith("(15)"))
+    assert claim15["holds"] is None and claim15["evidence"].startswith("not evaluated")
+
+
+def test_small_chains_keep_the_solver_route_and_report_nothing_skipped(paper: Any) -> None:
+    """N ≤ 200 under "auto": the cvxpy LMIs as before (dense P at N = 10), nothing skipped.
+
+    Reference: the thresholds of ``analysis.certificate`` (DENSE_LMI_MAX_AGENTS = 12,
+    BLOCK_LMI_MAX_AGENTS = 200).
+    """
+    assert _json(paper)["skipped"] == []
+    assert {c.solver for c in paper.lmis} == {"CLARABEL"}
+
+
+def test_natural_structure_on_request_and_its_limits() -> None:
+    r"""structure="natural" at N = 20: verified for the paper's K, never for λmin(K + Kᵀ) ≤ −2.
+
+    References: the natural functional proves stability exactly when
+    λmin(K + Kᵀ) > −2 (DESIGN.md §2; ``analysis.large`` module docstring). K = [[1, 10],
+    [0, 1]] is stable (triangular, eigenvalues 1: the chain's spectrum has decay rate > 0,
+    dense eigenvalues) but λmin(K + Kᵀ) = −8, so this route must leave stability
+    "inconclusive" (exit status 3), not "verified". The leader bound is the closed form
+    1/(1 + ½·10) = 1/6 for the paper's K.
+    """
+    cert = Scenario(n_agents=20).certify(structure="natural", simulate=False)
+    out = _json(cert)
+    assert out["stability_certificate"]["status"] == "verified"
+    assert "structure 'natural' was asked for" in out["skipped"][0]["reason"]
+    lead = out["gains"]["w->leader_error"]
+    assert lead["upper_bound"] == pytest.approx(1 / 6, rel=1e-9)
+    assert lead["upper_bound"] >= lead["hinf"]
+
+    shear = _scenario([[1.0, 10.0], [0.0, 1.0]], n=20).certify(
+        structure="natural", simulate=False
+    )
+    out = _json(shear)
+    assert shear.spectrum.stable and shear.spectrum.method == "dense"
+    assert out["stability_certificate"]["status"] == "inconclusive"
+    assert all(c["status"] != "verified" for c in out["lmi"])  # γ too: needs S₀ ≺ 0
+    assert shear.exit_status == 3

@@ -237,6 +237,30 @@ def test_certify_paper_writes_json_exit_0(
     assert "verified" in out.out
 
 
+def test_certify_ten_thousand_agents_uses_the_natural_route(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--agents 10000: certified (exit 0) by the O(N) route; the skipped parts say why.
+
+    Reference: the leader channel's H∞ is 1/(1 + 5) on the chain for every N (DESIGN.md
+    §2, exact DC profile) and the natural bound's closed form is the same 1/6
+    (``analysis.large``); the bound must be ≥ H∞ and within 1e-3 relative (issue 5).
+    """
+    target = tmp_path / "cert.json"
+    argv = ["certify", str(EXAMPLES / "paper.toml"), "--json", str(target), "--agents", "10000"]
+    rc = cli.main([*argv, "--no-simulate"])
+    assert rc == 0, capsys.readouterr().err
+    data = json.loads(target.read_text())
+    for key in CERT_KEYS:
+        assert key in data
+    assert data["discretisation"]["n_agents"] == 10000
+    assert data["stability_certificate"]["status"] == "verified"
+    lead = data["gains"]["w->leader_error"]
+    assert lead["hinf"] == pytest.approx(1 / 6, rel=1e-9)
+    assert lead["hinf"] <= lead["upper_bound"] <= lead["hinf"] * (1 + 1e-3)
+    assert data["skipped"] and all(s["reason"] for s in data["skipped"])
+
+
 def test_certify_unstable_gain_exit_3(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """k = −2 < −1 is unstable (an eigenvalue +dν² with ν cosh ν = 2 sinh ν): exit 3."""
     scen = _write(tmp_path, "[leader]\nK = [-2.0, 5.0]\n")

@@ -218,3 +218,24 @@ def test_html_report_renders_in_a_real_browser(paper_report, tmp_path: Path) -> 
     pixels = mpimg.imread(shot)
     assert pixels.shape[0] >= 2000 and pixels.shape[1] == 1280
     assert float(np.std(pixels[..., :3])) > 0.05  # text, tables and figures, not a blank page
+
+
+def test_large_chain_report_states_what_was_skipped() -> None:
+    """N = 1200 (natural route): the report lists every skipped part with its reason.
+
+    Reference: ``Certificate.skipped`` (the JSON's "skipped"), rendered as one table in both
+    Markdown and HTML; no skipped section at N = 10 (``test_report_has_every_section``'s
+    report has none).
+    """
+    cert = cc.Scenario(n_agents=1200).certify(simulate=False)
+    report = build_report(cert, convergence_sizes=None, figures=False)
+    md, page = report.to_markdown(), report.to_html()
+    assert "Not computed at this size" in md and "Not computed at this size" in page
+    for item in report.data["skipped"]:
+        assert item["reason"] in md and html.escape(item["reason"]) in page
+
+
+def test_small_chain_report_has_no_skipped_section(paper_report) -> None:  # type: ignore[no-untyped-def]
+    """N = 10: nothing is skipped, so no such section (reference: DESIGN.md §6 at N = 10)."""
+    assert paper_report.data["skipped"] == []
+    assert "Not computed at this size" not in paper_report.to_markdown()

@@ -17,6 +17,11 @@ import numpy as np
 from ..discretize import ChainOperators
 from ..errors import ParameterError
 from .gains import CHANNELS, GainResult, frequency_response, hinf_norm
+from .large import (
+    natural_bounded_real_certificate,
+    natural_decay_rate_certificate,
+    natural_stability_certificate,
+)
 from .lmi import (
     LMICertificate,
     bounded_real_certificate,
@@ -40,16 +45,32 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
     from ..simulate import SimulationResult
 
-__all__ = ["DENSE_LMI_MAX_AGENTS", "LMI_MAX_AGENTS", "Certificate", "certify"]
+__all__ = [
+    "BLOCK_LMI_MAX_AGENTS",
+    "DENSE_LMI_MAX_AGENTS",
+    "LMI_MAX_AGENTS",
+    "STRUCTURES",
+    "Certificate",
+    "certify",
+]
+
+STRUCTURES = ("auto", "dense", "block-diagonal", "natural")
+"""Values of ``certify(structure=...)``."""
 
 DENSE_LMI_MAX_AGENTS = 12
 """``structure="auto"`` uses a dense P up to this many agents, block-diagonal beyond."""
 
+BLOCK_LMI_MAX_AGENTS = 200
+"""``structure="auto"`` solves the block-diagonal LMIs up to this N and uses the O(N)
+natural certificates (P = c·D⁻¹ ⊗ W, banded Cholesky, no solver) beyond. At N = 500 the
+block-diagonal route took 112 s here, and Clarabel reported an inaccurate solution."""
+
 LMI_MAX_AGENTS = 500
-"""LMIs (solved and verified densely) are skipped, with the reason stated, beyond this N."""
+"""Solver LMIs (solved and verified densely) are skipped, with the reason stated, beyond
+this N (``structure="dense"`` or ``"block-diagonal"`` asked for explicitly)."""
 
 DENSE_CHECK_MAX_AGENTS = 1000
-"""Solver-free dense checks (natural functional, (15), functional gain bounds) up to this N."""
+"""(15) is checked by dense eigenvalues up to this N (skipped, with the reason, beyond)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +109,8 @@ class Certificate:
     theorems: list[Claim]
     verdict: str
     simulation: SimulationResult | None = field(default=None, repr=False)
+    skipped: tuple[dict[str, str], ...] = ()
+    """Parts not computed at this size (or replaced by a cheaper route), each with why."""
 
     @property
     def certified_stable(self) -> bool:
@@ -146,6 +169,7 @@ class Certificate:
                 "lmi": [c.to_dict() for c in self.lmis],
                 "paper_bounds": self.paper_bounds,
                 "theorems": [c.to_dict() for c in self.theorems],
+                "skipped": [dict(s) for s in self.skipped],
             }
         )
 
@@ -180,12 +204,36 @@ def _json_ready(obj: Any) -> Any:
 
 def _structure(structure: str, n_agents: int) -> str:
     if structure == "auto":
-        return "dense" if n_agents <= DENSE_LMI_MAX_AGENTS else "block-diagonal"
-    if structure not in ("dense", "block-diagonal"):
+        if n_agents <= DENSE_LMI_MAX_AGENTS:
+            return "dense"
+        return "block-diagonal" if n_agents <= BLOCK_LMI_MAX_AGENTS else "natural"
+    if structure not in STRUCTURES:
         raise ParameterError(
-            f"`structure` must be 'auto', 'dense' or 'block-diagonal', got {structure!r}"
+            "`structure` must be 'auto', 'dense', 'block-diagonal' or 'natural', "
+            f"got {structure!r}"
         )
     return structure
+
+
+def _checked_bound(cert: LMICertificate, gain: GainResult, n: int) -> LMICertificate:
+    """Withdraw a verified γ below the computed gain (a contradiction: not a bound)."""
+    if cert.verified and cert.value is not None and cert.value < gain.hinf * (1 - 1e-9):
+        return LMICertificate(
+            cert.kind,
+            cert.channel,
+            cert.structure,
+            "inconclusive",
+            f"verified γ = {cert.value:.10g} is below the computed gain "
+            f"{gain.hinf:.10g}: not reported as a bound",
+            None,
+            cert.solver_value,
+            cert.margin,
+            cert.solver,
+            cert.solver_status,
+            cert.solve_seconds,
+            n,
+        )
+    return cert
 
 
 def _skipped(
@@ -208,28 +256,52 @@ def certify(
     Parameters
     ----------
     scenario : Scenario
-    structure : {"auto", "dense", "block-diagonal"}
-        The LMI variable P: dense for small N, one 2 × 2 block per agent otherwise.
+    structure : {"auto", "dense", "block-diagonal", "natural"}
+        The Lyapunov matrix P. "dense" and "block-diagonal" (one 2 × 2 block per agent) are
+        LMIs solved by cvxpy and re-verified densely (up to N = :data:`LMI_MAX_AGENTS`);
+        "natural" is the O(N) route of :mod:`.large`: P = c·(D⁻¹ ⊗ W), no solver,
+        verified by banded Cholesky factorisations. "auto": dense up to
+        N = :data:`DENSE_LMI_MAX_AGENTS`, block-diagonal up to
+        N = :data:`BLOCK_LMI_MAX_AGENTS`, natural beyond.
     solver : str
         cvxpy solver name (default Clarabel).
     simulate : bool
         Simulate the scenario to check Theorems 1–2 along a trajectory.
+
+    Notes
+    -----
+    Parts that are not computed at this size, or are replaced by a cheaper route, are
+    listed with the reason in :attr:`Certificate.skipped` (the JSON's ``"skipped"``).
     """
     net, n = scenario.network, scenario.n_agents
     struct = _structure(structure, n)
+    skipped: list[dict[str, str]] = []
     spectrum = closed_loop_spectrum(net, n)
     pc = paper_condition(net)
-    tc = tight_condition(net, n) if n <= DENSE_CHECK_MAX_AGENTS else tight_condition(net, 2)
+    tc = tight_condition(net, n)
     gains = {ch: hinf_norm(net, n, channel=ch, decay_rate=spectrum.decay_rate) for ch in CHANNELS}
 
     lmis: list[LMICertificate] = []
     bounds: dict[str, LMICertificate | None] = {}
+    if struct == "natural":
+        how = (
+            f"structure 'auto' at N = {n} > {BLOCK_LMI_MAX_AGENTS}"
+            if structure == "auto"
+            else "structure 'natural' was asked for"
+        )
+        skipped.append(
+            {
+                "part": "lmi: cvxpy + Clarabel (dense or block-diagonal P)",
+                "reason": f"{how}: the O(N) natural certificates P = c·(D⁻¹ ⊗ W), verified "
+                "by banded Cholesky without a solver, are used instead",
+            }
+        )
     if not spectrum.stable:
         lam = spectrum.eigenvalues[0]
         why = (
             f"the closed loop has the eigenvalue {lam.real:.6g}"
             f"{'' if abs(lam.imag) < 1e-12 else f' + {lam.imag:.3g}i'} with Re ≥ 0, so no "
-            "P ≻ 0 with AᵀP + PA ≺ 0 exists (dense eigenvalue computation)"
+            f"P ≻ 0 with AᵀP + PA ≺ 0 exists ({spectrum.method} eigenvalue computation)"
         )
         lyap = _skipped("lyapunov", None, struct, n, why, "failed")
         lmis.append(lyap)
@@ -237,8 +309,21 @@ def certify(
             cert = _skipped("bounded_real", ch, struct, n, why, "failed")
             lmis.append(cert)
             bounds[ch] = cert
+    elif struct == "natural":
+        lyap = natural_stability_certificate(net, n)
+        lmis.append(lyap)
+        lmis.append(natural_decay_rate_certificate(net, n))
+        for ch in CHANNELS:
+            cert = natural_bounded_real_certificate(net, n, channel=ch)
+            cert = _checked_bound(cert, gains[ch], n)
+            lmis.append(cert)
+            bounds[ch] = cert
     elif n > LMI_MAX_AGENTS:
-        why = f"LMIs are solved and verified densely up to N = {LMI_MAX_AGENTS}; N = {n}"
+        why = (
+            f"LMIs are solved and verified densely up to N = {LMI_MAX_AGENTS}; N = {n} "
+            "(structure 'natural' or 'auto' gives O(N) certificates)"
+        )
+        skipped.append({"part": f"lmi: cvxpy + Clarabel ({struct} P)", "reason": why})
         lyap = _skipped("lyapunov", None, struct, n, why)
         lmis.append(lyap)
         bounds = dict.fromkeys(CHANNELS)
@@ -249,26 +334,7 @@ def certify(
         lmis.append(decay_rate_certificate(net, n, target=target, structure=struct, solver=solver))
         for ch in CHANNELS:
             cert = bounded_real_certificate(net, n, channel=ch, structure=struct, solver=solver)
-            if (
-                cert.verified
-                and cert.value is not None
-                and cert.value < gains[ch].hinf * (1 - 1e-9)
-            ):
-                cert = LMICertificate(  # a verified bound below a computed gain: contradiction
-                    cert.kind,
-                    cert.channel,
-                    cert.structure,
-                    "inconclusive",
-                    f"verified γ = {cert.value:.10g} is below the computed gain "
-                    f"{gains[ch].hinf:.10g}: not reported as a bound",
-                    None,
-                    cert.solver_value,
-                    cert.margin,
-                    cert.solver,
-                    cert.solver_status,
-                    cert.solve_seconds,
-                    n,
-                )
+            cert = _checked_bound(cert, gains[ch], n)
             lmis.append(cert)
             bounds[ch] = cert
 
@@ -276,10 +342,31 @@ def certify(
     pbounds = _paper_bounds(scenario, gains, bounds)
     sim = scenario.simulate() if simulate else None
     theorems = _claims(scenario, spectrum, pc, tc, sim, n)
+    if n > DENSE_CHECK_MAX_AGENTS:
+        skipped.append({"part": "theorems: (15) as a matrix inequality", "reason": _NO_15})
     verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
     return Certificate(
-        scenario, spectrum, pc, tc, stability, gains, bounds, lmis, pbounds, theorems, verdict, sim
+        scenario,
+        spectrum,
+        pc,
+        tc,
+        stability,
+        gains,
+        bounds,
+        lmis,
+        pbounds,
+        theorems,
+        verdict,
+        sim,
+        tuple(skipped),
     )
+
+
+_NO_15 = (
+    f"evaluated by dense eigenvalues of the (2N + 2)-square matrix up to N = "
+    f"{DENSE_CHECK_MAX_AGENTS} only; its largest eigenvalue is 0 up to rounding (for D = dI "
+    "the σ3 term cancels D ⊗ WL exactly), so a banded Cholesky cannot decide it"
+)
 
 
 def _stability(
@@ -287,6 +374,15 @@ def _stability(
 ) -> StabilityCertificate:
     if not spec.stable:
         return StabilityCertificate("failed", "spectrum", None, lyap.reason, n)
+    if lyap.verified and lyap.solver == "none":
+        return StabilityCertificate(
+            "verified",
+            "natural functional P = D⁻¹ ⊗ W (no solver), verified by banded Cholesky "
+            "with a rounding allowance",
+            lyap.margin,
+            lyap.reason,
+            n,
+        )
     if lyap.verified:
         return StabilityCertificate(
             "verified",
@@ -313,7 +409,7 @@ def _paper_bounds(
 ) -> dict[str, Any]:
     net, n = scenario.network, scenario.n_agents
     out = paper_gain_bounds(net)
-    small = n <= DENSE_CHECK_MAX_AGENTS and gains[CHANNELS[0]].status == "finite"
+    finite = gains[CHANNELS[0]].status == "finite"  # functional_gain_bound: dense or banded
     for ch in CHANNELS:
         cert = bounds.get(ch)
         out[ch] = {
@@ -321,12 +417,14 @@ def _paper_bounds(
             if ch == "w->leader_error"
             else out["formation_l2_gain_bound"],
             "paper_V_bound": functional_gain_bound(net, n, channel=ch, weighting="paper")
-            if small
+            if finite
             else None,
             "D_inverse_V_bound": functional_gain_bound(net, n, channel=ch, weighting="D-inverse")
-            if small
+            if finite
             else None,
-            "lmi_optimal_bound": cert.value if cert is not None and cert.verified else None,
+            "lmi_optimal_bound": cert.value
+            if cert is not None and cert.verified and cert.solver != "none"
+            else None,
             "hinf": gains[ch].to_dict()["hinf"],
             "analytic": gains[ch].analytic,
         }
@@ -334,7 +432,8 @@ def _paper_bounds(
         "paper_formula_bound: the hand bound from (15) and Lemma 1 (PDE); "
         "paper_V_bound / D_inverse_V_bound: the best γ that c·(I ⊗ W) / "
         "c·(D⁻¹ ⊗ W) proves on the chain (verified, no solver); lmi_optimal_bound: "
-        "the verified bounded-real LMI; hinf: frequency sweep on the chain"
+        "the verified bounded-real LMI solved by cvxpy (null when the natural route is used: "
+        "its bound is D_inverse_V_bound); hinf: frequency sweep on the chain"
     )
     return out
 
@@ -352,16 +451,19 @@ def _claims(
     claims: list[Claim] = []
     cond = f"σ2 = {pc.sigma2:.4g} {'<' if pc.holds else '≥'} σ1 = {pc.sigma1:.4g}"
 
+    claim15 = "(15): V̇ ≤ (σ2 − σ1)|y(1)|² − σ3∫|y_θ|² + ¼|w|² with V = ½∫|y|²"
     if n <= DENSE_CHECK_MAX_AGENTS:
         ok, lam = dissipation_inequality(net, n)
         claims.append(
             Claim(
-                "(15): V̇ ≤ (σ2 − σ1)|y(1)|² − σ3∫|y_θ|² + ¼|w|² with V = ½∫|y|²",
+                claim15,
                 bool(ok),
                 f"as a matrix inequality on the chain (N = {n}): largest eigenvalue {lam:.3g} "
                 f"({'≤ 0 up to rounding' if ok else '> 0'})",
             )
         )
+    else:
+        claims.append(Claim(claim15, None, f"not evaluated for N = {n}: {_NO_15}"))
 
     # stability and the condition
     if spec.stable and not pc.holds:
