@@ -11,6 +11,8 @@ cannot be written), reported as one line ``continuum-ctrl: error: <message>`` on
 anchor and the formation disagree) are printed as one ``continuum-ctrl: warning: ...`` line.
 
 Exit status 3 (``certify``): the report was written but stability is not certified.
+``sweep`` exits 0 once its files are written, also when single grid points failed (each
+failure is in the ``error`` column, and one warning line says how many).
 
 Examples
 --------
@@ -19,6 +21,7 @@ Examples
     $ continuum-ctrl certify examples/paper.toml --json out/paper/certificate.json
     $ continuum-ctrl simulate examples/paper.toml --out out/paper
     $ continuum-ctrl simulate examples/paper.toml --out out/big --agents 2000 --method radau
+    $ continuum-ctrl sweep examples/paper.toml --out out/sweep --k1=-2:10:25 --k2=-2:10:25
 """
 
 from __future__ import annotations
@@ -328,6 +331,184 @@ def _run_bode(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# -- sweep ------------------------------------------------------------------------------
+DEFAULT_K_AXIS = "-2:10:13"
+
+
+def _axis_values(text: str) -> list[float]:
+    """``START:STOP:COUNT`` (evenly spaced, both ends included) or a list ``a,b,c``."""
+    import numpy as np
+
+    try:
+        if ":" in text:
+            start, stop, count = text.split(":")
+            n = int(count)
+            if n < 1:
+                raise ValueError
+            values = np.linspace(float(start), float(stop), n).tolist()
+        else:
+            values = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(
+            f"expected START:STOP:COUNT (e.g. -2:10:13) or numbers a,b,c, got {text!r}"
+        ) from exc
+    if not values or not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return [float(v) for v in values]
+
+
+def _configure_sweep(parser: argparse.ArgumentParser) -> None:
+    from .sweep import DEFAULT_METRICS, METRICS
+
+    parser.add_argument("scenario", type=Path, help="scenario file (TOML): D, K, N defaults")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="directory for sweep.png, sweep.csv and sweep.json (created if missing)",
+    )
+    for name, axis in (("--k1", "first"), ("--k2", "second")):
+        parser.add_argument(
+            name,
+            type=_axis_values,
+            default=_axis_values(DEFAULT_K_AXIS),
+            metavar="START:STOP:COUNT|a,b,...",
+            help=f"values of the {axis} diagonal leader gain, K = diag(k1, k2) "
+            f"(default {DEFAULT_K_AXIS}); write {name}=-2:10:13 when the value starts "
+            "with a minus sign",
+        )
+    parser.add_argument(
+        "--D",
+        type=_diffusion,
+        action="append",
+        metavar="'d1 d2'",
+        help="a diffusion to sweep (repeatable): two numbers for diag(d1, d2) or four for "
+        "a 2x2 matrix; default the scenario's D",
+    )
+    parser.add_argument(
+        "--agents",
+        type=_int_list,
+        dest="sizes",
+        metavar="N1,N2,...",
+        help="chain sizes to sweep; default the scenario's network.n_agents",
+    )
+    parser.add_argument(
+        "--metrics",
+        type=lambda text: tuple(m.strip() for m in text.split(",") if m.strip()),
+        default=DEFAULT_METRICS,
+        metavar="M1,M2,...",
+        help=f"what to record per point, from {', '.join(METRICS)} "
+        f"(default {','.join(DEFAULT_METRICS)})",
+    )
+    parser.add_argument(
+        "--executor",
+        choices=("processes", "serial", "dask"),
+        default="processes",
+        help="processes: 2 local worker processes (default); serial: this process; dask: a "
+        "Dask distributed cluster (optional extra continuum_ctrl[dask])",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="with --executor dask: the scheduler to connect to (e.g. tcp://host:8786); "
+        "default a local cluster in this process",
+    )
+    parser.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+
+def _diffusion(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--D takes 2 or 4 numbers, got {text!r}") from exc
+    if len(values) not in (2, 4):
+        raise argparse.ArgumentTypeError(
+            f"--D takes 2 numbers (diagonal) or 4 (row-major 2x2), got {text!r}"
+        )
+    return values
+
+
+@contextlib.contextmanager
+def _sweep_executor(name: str, scheduler: str | None) -> Iterator[Any]:
+    """The executor for ``--executor``: None (local processes), "serial" or Dask's."""
+    if scheduler is not None and name != "dask":
+        raise ParameterError("--scheduler: only used with --executor dask")
+    if name == "serial":
+        yield "serial"
+        return
+    if name == "processes":
+        yield None
+        return
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:
+        raise ParameterError(
+            "--executor dask: dask.distributed is not installed "
+            "(pip install 'continuum_ctrl[dask]')"
+        ) from exc
+    try:
+        client = Client(scheduler) if scheduler else Client(processes=False)
+    except (OSError, ValueError, TimeoutError) as exc:
+        raise ParameterError(f"--scheduler {scheduler}: cannot connect ({exc})") from exc
+    with client:
+        yield client.get_executor()
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .model import FormationNetwork
+    from .sweep import METRICS, run_sweep_from_scenario
+
+    scenario = _load(args)  # validates the file before any work
+    bad = [m for m in args.metrics if m not in METRICS]
+    if bad or not args.metrics:
+        raise ParameterError(f"--metrics: unknown {bad or '(empty)'}; choose from {list(METRICS)}")
+    diffusions = None
+    if args.D:
+        diffusions = []
+        for d in args.D:
+            matrix = np.diag(d) if len(d) == 2 else np.reshape(d, (2, 2))
+            try:
+                FormationNetwork(matrix, np.zeros((2, 2)))
+            except ParameterError as exc:
+                raise ParameterError(f"--D: {exc}") from exc
+            diffusions.append(matrix)
+    out = _output_dir(args.out)
+    progress = _progress(args.quiet)
+    with _sweep_executor(args.executor, args.scheduler) as executor:
+        result = run_sweep_from_scenario(
+            args.scenario,
+            k1=args.k1,
+            k2=args.k2,
+            out_dir=out,
+            executor=executor,
+            diffusions=diffusions,
+            n_agents=None if args.sizes is None else list(args.sizes),
+            metrics=args.metrics,
+            progress=progress,
+        )
+    progress("done", 1, 1)
+    failed = result.errors
+    if failed:
+        warnings.warn(
+            f"{len(failed)} of {len(result.records)} grid points failed; see the 'error' "
+            f"column of sweep.csv (first: {failed[0]['error']})",
+            stacklevel=1,
+        )
+    if not args.quiet:
+        shape = " x ".join(str(v) for v in result.shape)
+        stable = "stable" in result.metrics and int(np.nansum(result.column("stable")))
+        counted = f", {stable} of {len(result.records)} stable" if stable is not False else ""
+        print(
+            f"{scenario.name}: swept {shape} (D, N, k1, k2) grid points{counted} in "
+            f"{result.seconds:.3g} s ({result.executor})"
+        )
+        print(f"  wrote sweep.png, sweep.csv, sweep.json to {out}")
+    return EXIT_OK
+
+
 def _output_file(path: Path, option: str) -> Path:
     """Check that ``path`` can be written (creating its parent directories)."""
     if path.is_dir():
@@ -369,6 +550,20 @@ COMMANDS: tuple[Command, ...] = (
         ),
         configure=_configure_bode,
         run=_run_bode,
+    ),
+    Command(
+        name="sweep",
+        help="stability and gain map over leader gains K = diag(k1, k2) (and D, N): "
+        "sweep.png, sweep.csv, sweep.json",
+        examples=(
+            "continuum-ctrl sweep examples/paper.toml --out out/sweep",
+            "continuum-ctrl sweep examples/paper.toml --out out/sweep --k1=-2:10:25 "
+            "--k2 0,1,5,8 --agents 100,1000",
+            "continuum-ctrl sweep examples/paper.toml --out out/sweep --metrics "
+            "decay_rate,stable,hinf_leader,gamma_leader --executor dask",
+        ),
+        configure=_configure_sweep,
+        run=_run_sweep,
     ),
 )
 """The subcommands, in the order ``--help`` lists them."""

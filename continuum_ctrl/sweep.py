@@ -37,7 +37,7 @@ import math
 import multiprocessing
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -538,8 +538,14 @@ def _single_threaded_children() -> Iterator[None]:
             os.environ.pop(v, None)
 
 
+Progress = Callable[[str, int, int], None]
+
+
 def _run(
-    points: list[SweepPoint], executor: Any, chunksize: int | None
+    points: list[SweepPoint],
+    executor: Any,
+    chunksize: int | None,
+    progress: Progress | None = None,
 ) -> tuple[list[dict[str, Any]], str]:
     if executor is None:
         workers = 2
@@ -557,8 +563,18 @@ def _run(
     elif isinstance(chunksize, bool) or not isinstance(chunksize, int) or chunksize < 1:
         raise ParameterError(f"`chunksize` must be an integer >= 1, got {chunksize!r}")
     chunks = [points[i : i + chunksize] for i in range(0, len(points), chunksize)]
+    total = len(points)
+
+    def report(count: int) -> None:
+        if progress is not None:
+            progress(f"{count}/{total} grid points", count, total)
+
+    report(0)
+    done: list[list[dict[str, Any]]] = []
     if executor == "serial":
-        done = [evaluate_points(c) for c in chunks]
+        for c in chunks:
+            done.append(evaluate_points(c))
+            report(sum(len(d) for d in done))
         how = "serial"
     elif executor is None:
         with (
@@ -567,15 +583,28 @@ def _run(
                 max_workers=2, mp_context=multiprocessing.get_context("spawn")
             ) as pool,
         ):
-            done = list(pool.map(evaluate_points, chunks))
+            done = _collect([pool.submit(evaluate_points, c) for c in chunks], report)
         how = "ProcessPoolExecutor(max_workers=2, spawn, single-threaded BLAS)"
     else:
-        futures = [executor.submit(evaluate_points, c) for c in chunks]
-        done = [f.result() for f in futures]
+        done = _collect([executor.submit(evaluate_points, c) for c in chunks], report)
         how = type(executor).__name__
     records = [r for chunk in done for r in chunk]
     records.sort(key=lambda r: int(r["index"]))
     return records, how
+
+
+def _collect(
+    futures: list[cf.Future[list[dict[str, Any]]]], report: Callable[[int], None]
+) -> list[list[dict[str, Any]]]:
+    """Results of the futures as they complete (reporting the count of points done)."""
+    done: list[list[dict[str, Any]]] = []
+    count = 0
+    for fut in cf.as_completed(futures):
+        chunk = fut.result()
+        done.append(chunk)
+        count += len(chunk)
+        report(count)
+    return done
 
 
 def sweep(
@@ -587,6 +616,7 @@ def sweep(
     metrics: Sequence[str] = DEFAULT_METRICS,
     executor: Any = None,
     chunksize: int | None = None,
+    progress: Progress | None = None,
 ) -> SweepResult:
     """Evaluate the closed loop over a grid of gains, diffusions and sizes.
 
@@ -609,6 +639,8 @@ def sweep(
         given and left running.
     chunksize : int, optional
         Points per task (default: about four tasks per worker).
+    progress : callable, optional
+        ``progress(message, done, total)`` after every finished chunk (points done of all).
 
     Returns
     -------
@@ -624,7 +656,7 @@ def sweep(
         for i, (d, n, k) in enumerate((d, n, k) for d in ds for n in ns for k in grid)
     ]
     t0 = time.perf_counter()
-    records, how = _run(points, executor, chunksize)
+    records, how = _run(points, executor, chunksize, progress)
     return SweepResult(
         records=tuple(records),
         metrics=wanted,
@@ -649,12 +681,13 @@ def run_sweep_from_scenario(
     diffusions: Any = None,
     n_agents: int | Sequence[int] | None = None,
     metrics: Sequence[str] = DEFAULT_METRICS,
+    progress: Progress | None = None,
 ) -> SweepResult:
     """Read a scenario file, sweep K = diag(k1, k2) over k1 × k2, write the map.
 
     Writes ``sweep.csv``, ``sweep.json`` and ``sweep.png`` (the map for the first D and N)
     under ``out_dir`` (created if needed) and returns the result. This is what
-    ``continuum-ctrl sweep`` calls.
+    ``continuum-ctrl sweep`` calls; ``progress`` is passed to :func:`sweep`.
     """
     import matplotlib.pyplot as plt
 
@@ -668,6 +701,7 @@ def run_sweep_from_scenario(
         n_agents=n_agents,
         metrics=metrics,
         executor=executor,
+        progress=progress,
     )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

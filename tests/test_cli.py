@@ -6,6 +6,7 @@ one subprocess run of the installed console script checks the real process exit 
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 import subprocess
@@ -293,3 +294,137 @@ def test_certify_json_is_a_directory(tmp_path: Path, capsys: pytest.CaptureFixtu
     rc = cli.main(["certify", str(EXAMPLES / "paper.toml"), "--json", str(tmp_path)])
     assert rc == 2
     assert "--json" in _one_error_line(capsys.readouterr().err)
+
+
+# -- sweep -------------------------------------------------------------------------------
+def test_sweep_writes_the_map_csv_and_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """k1 × k2 = {−2, 0, 4} × {−0.5, 3}: stable ⇔ both k > −1; H∞ = 1/(1 + min k).
+
+    Reference: DESIGN.md §2 (per-axis Robin stability k > −1, and ‖G‖∞ = 1/(1 + k) exactly
+    on the chain's DC profile, so the 2 × 2 diagonal loop has 1/(1 + min(k1, k2))).
+    """
+    out = tmp_path / "sweep"
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(out), "--k1=-2,0,4"]
+    argv += ["--k2=-0.5:3:2", "--agents", "8", "--executor", "serial"]
+    assert cli.main(argv) == 0, capsys.readouterr().err
+    printed = capsys.readouterr().out
+    assert "4 of 6 stable" in printed and "sweep.png" in printed
+    assert {p.name for p in out.iterdir()} == {"sweep.png", "sweep.csv", "sweep.json"}
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [(float(r["K11"]), float(r["K22"])) for r in rows] == [
+        (a, b) for a in (-2.0, 0.0, 4.0) for b in (-0.5, 3.0)
+    ]
+    for r in rows:
+        kmin = min(float(r["K11"]), float(r["K22"]))
+        assert (r["stable"] == "true") == (kmin > -1)
+        if kmin > -1:
+            assert float(r["hinf_leader"]) == pytest.approx(1 / (1 + kmin), rel=1e-9)
+        else:
+            assert r["hinf_leader"] == "inf"
+    data = json.loads((out / "sweep.json").read_text())
+    assert data["shape"] == [1, 1, 3, 2] and data["axes"]["n_agents"] == [8]
+    assert (out / "sweep.png").stat().st_size > 1000
+
+
+def test_sweep_over_d_and_n_with_metrics(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Two D × two N × 2 × 1 gains; the certified bound is ≥ H∞ at every stable point.
+
+    Reference: the bounded-real lemma (a verified γ bounds the H∞ norm) and DESIGN.md §2
+    (leader H∞ independent of D and N for diagonal K).
+    """
+    out = tmp_path / "s"
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(out), "--k1", "1,5"]
+    argv += ["--k2", "8", "--D", "0.015 0.015", "--D", "0.02 0.005 0.005 0.01"]
+    argv += ["--agents", "6,12", "--metrics", "stable,hinf_leader,gamma_leader"]
+    argv += ["--executor", "serial", "--quiet"]
+    assert cli.main(argv) == 0
+    assert capsys.readouterr().out == ""
+    data = json.loads((out / "sweep.json").read_text())
+    assert data["shape"] == [2, 2, 2, 1] and len(data["points"]) == 8
+    for p in data["points"]:
+        assert p["stable"] is True
+        assert p["hinf_leader"] == pytest.approx(1 / (1 + p["K"][0][0]), rel=1e-9)
+        assert p["gamma_leader"] >= p["hinf_leader"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragment"),
+    [
+        (["--metrics", "hinf"], "--metrics"),
+        (["--D", "-1 1"], "--D"),
+        (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+        (["--agents", "1"], "--agents"),
+    ],
+    ids=["metric", "negative-D", "scheduler-without-dask", "agents"],
+)
+def test_sweep_bad_options_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], fragment: str
+) -> None:
+    """Bad option values: exit 2 naming the option, and nothing is written."""
+    out = tmp_path / "never"
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(out), "--executor", "serial"]
+    assert cli.main([*argv, *extra]) == 2
+    assert fragment in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("extra", [["--metrics", "hinf"], ["--D", "-1 1"]])
+def test_sweep_refusals_of_ours_are_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str]
+) -> None:
+    """Values that parse but are invalid are refused by us: one line, like the others."""
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "o")]
+    assert cli.main([*argv, "--executor", "serial", *extra]) == 2
+    assert extra[0] in _one_error_line(capsys.readouterr().err)
+
+
+def test_sweep_bad_scenario_and_missing_dask(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A malformed scenario, and --executor dask without dask: one line, exit 2."""
+    scen = _write(tmp_path, "[leader]\nK = [1, 2, 3]\n")
+    assert cli.main(["sweep", str(scen), "--out", str(tmp_path / "o")]) == 2
+    assert "`leader.K`" in _one_error_line(capsys.readouterr().err)
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "o")]
+    assert cli.main([*argv, "--executor", "dask", "--k1", "1", "--k2", "1"]) == 2
+    assert "continuum_ctrl[dask]" in _one_error_line(capsys.readouterr().err)
+
+
+def test_sweep_progress_on_a_terminal(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a terminal stderr shows a progress bar ending in the point count; not otherwise."""
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "o")]
+    argv += ["--k1", "1,2", "--k2", "3", "--agents", "6", "--executor", "serial"]
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    assert cli.main(argv) == 0
+    err = capsys.readouterr().err
+    assert "2/2 grid points" in err and "[####" in err
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
+    assert cli.main(argv) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_sweep_with_a_dask_local_cluster(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--executor dask (in-process local cluster) writes the same points as --executor serial.
+
+    Reference: the serial run (the evaluation is deterministic). Skipped without the
+    optional ``dask`` extra.
+    """
+    pytest.importorskip("dask.distributed")
+    base = ["sweep", str(EXAMPLES / "paper.toml"), "--k1=-2,3", "--k2", "5", "--agents", "6"]
+    points = {}
+    for executor in ("serial", "dask"):
+        out = tmp_path / executor
+        assert cli.main([*base, "--out", str(out), "--executor", executor, "--quiet"]) == 0
+        data = json.loads((out / "sweep.json").read_text())
+        points[executor] = [{k: v for k, v in p.items() if k != "seconds"} for p in data["points"]]
+        assert data["executor"] == ("serial" if executor == "serial" else "ClientExecutor")
+    assert points["dask"] == points["serial"]
