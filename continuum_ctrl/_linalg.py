@@ -65,6 +65,8 @@ class ShiftedSolverFactory:
             self._lower = a.diagonal(-1).copy()
             self._main = a.diagonal(0).copy()
             self._upper = a.diagonal(1).copy()
+            # −lower and −upper per dtype, made once (LAPACK's gttrf works on copies)
+            self._off: dict[type, tuple[NDArray, NDArray]] = {}
         elif self.kind == "banded":
             coo = a.tocoo()
             self._rows = kl + ku + coo.row - coo.col
@@ -90,10 +92,12 @@ class ShiftedSolverFactory:
             if dtype is np.complex128
             else (lapack.dgttrf, lapack.dgttrs)
         )
-        dl = (-self._lower).astype(dtype)
+        if dtype not in self._off:
+            self._off[dtype] = ((-self._lower).astype(dtype), (-self._upper).astype(dtype))
+        dl, du = self._off[dtype]
         d = (shift - self._main).astype(dtype)
-        du = (-self._upper).astype(dtype)
-        dl, d, du, du2, ipiv, info = trf(dl, d, du)
+        # dl and du are copied (overwrite_dl = overwrite_du = 0); d is ours to overwrite
+        dl, d, du, du2, ipiv, info = trf(dl, d, du, overwrite_d=True)
         if info != 0:
             raise SimulationError(f"tridiagonal LU of (cI − A) failed (LAPACK info={info})")
 

@@ -71,7 +71,8 @@ def _transient_steps_for(rtol: float) -> int:
 
 
 def _rms(x: FloatArray) -> float:
-    return float(np.sqrt(np.mean(np.abs(x) ** 2)))
+    """Root mean square of a real vector (one BLAS dot, no temporaries)."""
+    return float(np.sqrt(np.dot(x, x) / x.size))
 
 
 class RadauIntegrator(LinearIntegrator):
@@ -122,7 +123,11 @@ class RadauIntegrator(LinearIntegrator):
         self._inv = np.empty_like(perm)
         self._inv[perm] = np.arange(perm.size)
         self.A = self._factory.matrix
-        self.G = sp.csr_matrix(self.G[perm])  # only the boundary rows are non-zero
+        g = sp.csr_matrix(self.G[perm])
+        # only the boundary rows of G are non-zero: add G·v there instead of a full matvec
+        self._g_rows = np.unique(g.nonzero()[0]).astype(np.intp)
+        self._g_block = np.asarray(g[self._g_rows].toarray())
+        self.G = g
         self._lu: dict[float, tuple[Callable, Callable]] = {}
 
     def _solvers(self, h: float, stats: IntegrationStats) -> tuple[Callable, Callable]:
@@ -137,28 +142,61 @@ class RadauIntegrator(LinearIntegrator):
         return self._lu[h]
 
     def _stage_solve(
-        self, t: float, y: FloatArray, h: float, inputs: InputFunction, stats: IntegrationStats
+        self,
+        t: float,
+        y: FloatArray,
+        h: float,
+        inputs: InputFunction,
+        stats: IntegrationStats,
+        ay: FloatArray | None = None,
     ) -> tuple[FloatArray, FloatArray, Callable]:
         """One Radau step of size h: return (y_new, (E·Z)/h for the error estimate, solver).
 
         The stage right-hand sides share A·y (F_i = A y + G v(t_i)), so only the
-        combinations the transformed system needs are formed: Σ_i TI[r, i] F_i.
+        combinations the transformed system needs are formed: Σ_i TI[r, i] F_i. ``ay`` is
+        A·y when the caller has it already. Vector arithmetic is done in place (at
+        N = 10⁶ every temporary is a fresh 16–32 MB allocation), in the same order of
+        operations as the plain expressions, so the results are the same.
         """
         solve_real, solve_complex = self._solvers(h, stats)
         ts = t + h * C
         ts[-1] = np.nextafter(t + h, t)  # left limit: inputs may jump at a breakpoint
         v = np.asarray(inputs(ts), dtype=float)  # (3, m)
-        ay = self.A @ y
+        if ay is None:
+            ay = np.asarray(self.A @ y)
+        rows, block = self._g_rows, self._g_block
         # linear problem, exact Jacobian: one Newton step solves the collocation system
-        w_real = solve_real(TI_REAL_SUM * ay + self.G @ (TI_REAL @ v))
-        w_complex = solve_complex(TI_COMPLEX_SUM * ay + self.G @ (TI_COMPLEX @ v))
+        rhs_real = TI_REAL_SUM * ay
+        rhs_real[rows] += block @ (TI_REAL @ v)
+        w_real = solve_real(rhs_real)
+        rhs_complex = TI_COMPLEX_SUM * ay
+        rhs_complex[rows] += block @ (TI_COMPLEX @ v)
+        w_complex = solve_complex(rhs_complex)
+        wc_real, wc_imag = w_complex.real, w_complex.imag
         # Z = T W; y_new = y + Z[2] and E·Z need only these combinations of W
-        y_new = y + T[2, 0] * w_real + T[2, 1] * w_complex.real
-        ze = (ET[0] * w_real + ET[1] * w_complex.real + ET[2] * w_complex.imag) / h
+        y_new = np.multiply(w_real, T[2, 0])
+        np.add(y, y_new, out=y_new)
+        tmp = np.multiply(wc_real, T[2, 1])
+        y_new += tmp
+        ze = np.multiply(w_real, ET[0])
+        np.multiply(wc_real, ET[1], out=tmp)
+        ze += tmp
+        np.multiply(wc_imag, ET[2], out=tmp)
+        ze += tmp
+        ze /= h
         return y_new, ze, solve_real
 
+    def _rhs_parts(
+        self, t: float, y: FloatArray, inputs: InputFunction
+    ) -> tuple[FloatArray, FloatArray]:
+        """(A·y, A·y + G·v(t)): the right-hand side and the A·y it shares with the stages."""
+        ay = np.asarray(self.A @ y)
+        f = ay.copy()
+        f[self._g_rows] += self._g_block @ np.asarray(inputs(np.array([t])), dtype=float)[0]
+        return ay, f
+
     def _rhs(self, t: float, y: FloatArray, inputs: InputFunction) -> FloatArray:
-        return self.A @ y + self.G @ np.asarray(inputs(np.array([t])), dtype=float)[0]
+        return self._rhs_parts(t, y, inputs)[1]
 
     def _run(
         self,
@@ -170,8 +208,9 @@ class RadauIntegrator(LinearIntegrator):
     ) -> IntegrationStats:
         stats = IntegrationStats(method=self.name)
         rtol, atol = self.rtol, self.atol
-        inv = self._inv
-        t, y = float(grid[0]), y0[self._perm]
+        identity = bool(np.array_equal(self._perm, np.arange(self._perm.size)))
+        inv = None if identity else self._inv  # no gather per recorded sample if unpermuted
+        t, y = float(grid[0]), (y0.copy() if identity else y0[self._perm])
         record(0, y0)
         h_ctrl = float(self.first_step) if self.first_step is not None else 0.0
         h_old: float | None = None
@@ -191,9 +230,9 @@ class RadauIntegrator(LinearIntegrator):
                 if self.first_step is None or h_ctrl == 0.0:
                     h_ctrl = h
                 h_old = err_old = None
-                record(j, y[inv])
+                record(j, y if inv is None else y[inv])
                 continue
-            f = self._rhs(t, y, inputs)
+            ay, f = self._rhs_parts(t, y, inputs)
             while t < t_end:
                 remaining = t_end - t
                 # equal sub-steps to the next grid time: few distinct step sizes, so cached
@@ -203,9 +242,12 @@ class RadauIntegrator(LinearIntegrator):
                 self._check_budget(stats, t)
                 if t + h == t:
                     raise SimulationError(f"radau: step size underflow at t={t:.6g}")
-                y_new, ZE, solve_real = self._stage_solve(t, y, h, inputs, stats)
+                y_new, ZE, solve_real = self._stage_solve(t, y, h, inputs, stats, ay)
                 err = solve_real(f + ZE)
-                scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+                scale = np.abs(y)  # atol + max(|y|, |y_new|)·rtol, in place
+                np.maximum(scale, np.abs(y_new), out=scale)
+                scale *= rtol
+                scale += atol
                 err_norm = _rms(err / scale)
                 if not np.isfinite(err_norm):
                     raise SimulationError(f"radau: non-finite state at t={t:.6g}")
@@ -220,12 +262,12 @@ class RadauIntegrator(LinearIntegrator):
                 stats.n_steps += 1
                 y = y_new
                 t = t_end if n_sub == 1 else t + h
-                f = self._rhs(t, y, inputs)
+                ay, f = self._rhs_parts(t, y, inputs)
                 factor = min(MAX_FACTOR, SAFETY * self._predict(h, h_old, err_norm, err_old))
                 h_old, err_old = h, err_norm
                 if not 1.0 <= factor < 1.2:  # hysteresis keeps the factorisation
                     h_ctrl = h * factor
-            record(j, y[inv])
+            record(j, y if inv is None else y[inv])
         stats.message = f"radau IIA(5), rtol={rtol:g}, atol={atol:g}"
         stats.extra["bandwidth"] = [self._factory.kl, self._factory.ku]
         stats.extra["linear_solver"] = self._factory.kind
