@@ -332,8 +332,13 @@ def candidate_p(draw: st.DrawFn) -> tuple[Case, np.ndarray]:
     g = rng.standard_normal((n, n))
     q = g @ g.T + n * np.eye(n)
     try:
-        p = la.solve_continuous_lyapunov(tr.A.T, -q)
-    except (la.LinAlgError, ValueError):
+        with warnings.catch_warnings():
+            # a marginal A (eigenvalue pair summing to ~0) makes scipy warn and perturb;
+            # treat it like a failed solve, deterministically (not only under pytest's
+            # error::RuntimeWarning filter, where the warning escaped the strategy)
+            warnings.simplefilter("error", RuntimeWarning)
+            p = la.solve_continuous_lyapunov(tr.A.T, -q)
+    except (la.LinAlgError, ValueError, RuntimeWarning):
         p = np.eye(n)
     if not np.all(np.isfinite(p)):
         p = np.eye(n)
