@@ -73,20 +73,26 @@ class ShiftedSolverFactory:
             self._cols = coo.col
             self._data = coo.data
 
-    def factor(self, c: complex) -> Solve:
-        """Return ``solve(b)`` for (c I − A) x = b in the permuted order, b of shape (n,)."""
+    def factor(self, c: complex, *, overwrite_b: bool = False) -> Solve:
+        """Return ``solve(b)`` for (c I − A) x = b in the permuted order, b of shape (n,).
+
+        With ``overwrite_b`` the LAPACK paths may solve in place in b when it already has
+        the factor's dtype (callers that pass temporaries save a copy per solve).
+        """
         is_complex = isinstance(c, complex) and c.imag != 0.0
         dtype = np.complex128 if is_complex else np.float64
         shift = complex(c) if is_complex else float(np.real(c))
         if self.kind == "tridiagonal":
-            return self._factor_tridiagonal(shift, dtype)
+            return self._factor_tridiagonal(shift, dtype, overwrite_b)
         if self.kind == "banded":
-            return self._factor_banded(shift, dtype)
+            return self._factor_banded(shift, dtype, overwrite_b)
         m = sp.identity(self.n, dtype=dtype, format="csc") * shift - self.matrix.astype(dtype)
         lu_sp = splu(m.tocsc())
         return lambda b: lu_sp.solve(np.asarray(b, dtype=dtype))
 
-    def _factor_tridiagonal(self, shift: complex | float, dtype: type) -> Solve:
+    def _factor_tridiagonal(
+        self, shift: complex | float, dtype: type, overwrite_b: bool = False
+    ) -> Solve:
         trf, trs = (
             (lapack.zgttrf, lapack.zgttrs)
             if dtype is np.complex128
@@ -95,21 +101,25 @@ class ShiftedSolverFactory:
         if dtype not in self._off:
             self._off[dtype] = ((-self._lower).astype(dtype), (-self._upper).astype(dtype))
         dl, du = self._off[dtype]
-        d = (shift - self._main).astype(dtype)
+        d: NDArray = np.asarray(shift - self._main, dtype=dtype)  # fresh: no second copy
         # dl and du are copied (overwrite_dl = overwrite_du = 0); d is ours to overwrite
         dl, d, du, du2, ipiv, info = trf(dl, d, du, overwrite_d=True)
         if info != 0:
             raise SimulationError(f"tridiagonal LU of (cI − A) failed (LAPACK info={info})")
 
         def solve(b: NDArray) -> NDArray:
-            x, info2 = trs(dl, d, du, du2, ipiv, np.asarray(b, dtype=dtype))
+            x, info2 = trs(
+                dl, d, du, du2, ipiv, np.asarray(b, dtype=dtype), overwrite_b=overwrite_b
+            )
             if info2 != 0:
                 raise SimulationError(f"tridiagonal solve failed (LAPACK info={info2})")
             return x
 
         return solve
 
-    def _factor_banded(self, shift: complex | float, dtype: type) -> Solve:
+    def _factor_banded(
+        self, shift: complex | float, dtype: type, overwrite_b: bool = False
+    ) -> Solve:
         kl, ku = self.kl, self.ku
         ab = np.zeros((2 * kl + ku + 1, self.n), dtype=dtype)
         ab[self._rows, self._cols] = -self._data
@@ -124,7 +134,7 @@ class ShiftedSolverFactory:
             raise SimulationError(f"banded LU of (cI − A) failed (LAPACK info={info})")
 
         def solve(b: NDArray) -> NDArray:
-            x, info2 = trs(lu, kl, ku, np.asarray(b, dtype=dtype), piv)
+            x, info2 = trs(lu, kl, ku, np.asarray(b, dtype=dtype), piv, overwrite_b=overwrite_b)
             if info2 != 0:
                 raise SimulationError(f"banded solve failed (LAPACK info={info2})")
             return x

@@ -135,8 +135,9 @@ class RadauIntegrator(LinearIntegrator):
             if len(self._lu) >= 2:  # each entry holds a real and a complex factorisation
                 self._lu.pop(next(iter(self._lu)))
             self._lu[h] = (
-                self._factory.factor(MU_REAL / h),
-                self._factory.factor(complex(MU_COMPLEX / h)),
+                # every right-hand side below is a temporary: solve in place
+                self._factory.factor(MU_REAL / h, overwrite_b=True),
+                self._factory.factor(complex(MU_COMPLEX / h), overwrite_b=True),
             )
             stats.n_factorizations += 1
         return self._lu[h]
@@ -149,14 +150,17 @@ class RadauIntegrator(LinearIntegrator):
         inputs: InputFunction,
         stats: IntegrationStats,
         ay: FloatArray | None = None,
-    ) -> tuple[FloatArray, FloatArray, Callable]:
+        *,
+        estimate: bool = True,
+    ) -> tuple[FloatArray, FloatArray | None, Callable]:
         """One Radau step of size h: return (y_new, (E·Z)/h for the error estimate, solver).
 
         The stage right-hand sides share A·y (F_i = A y + G v(t_i)), so only the
         combinations the transformed system needs are formed: Σ_i TI[r, i] F_i. ``ay`` is
-        A·y when the caller has it already. Vector arithmetic is done in place (at
-        N = 10⁶ every temporary is a fresh 16–32 MB allocation), in the same order of
-        operations as the plain expressions, so the results are the same.
+        A·y when the caller has it already; ``estimate=False`` skips (E·Z)/h (returns
+        None). Vector arithmetic is done in place (at N = 10⁶ every temporary is a fresh
+        16–32 MB allocation), in the same order of operations as the plain expressions, so
+        the results are the same.
         """
         solve_real, solve_complex = self._solvers(h, stats)
         ts = t + h * C
@@ -178,6 +182,8 @@ class RadauIntegrator(LinearIntegrator):
         np.add(y, y_new, out=y_new)
         tmp = np.multiply(wc_real, T[2, 1])
         y_new += tmp
+        if not estimate:
+            return y_new, None, solve_real
         ze = np.multiply(w_real, ET[0])
         np.multiply(wc_real, ET[1], out=tmp)
         ze += tmp
@@ -223,7 +229,7 @@ class RadauIntegrator(LinearIntegrator):
                 h = (t_end - t) / m
                 for i in range(m):
                     self._check_budget(stats, t)
-                    y, _, _ = self._stage_solve(t, y, h, inputs, stats)
+                    y, _, _ = self._stage_solve(t, y, h, inputs, stats, estimate=False)
                     t = t_end if i == m - 1 else t + h
                     stats.n_steps += 1
                     stats.extra["transient_steps"] = stats.extra.get("transient_steps", 0) + 1
@@ -242,7 +248,9 @@ class RadauIntegrator(LinearIntegrator):
                 self._check_budget(stats, t)
                 if t + h == t:
                     raise SimulationError(f"radau: step size underflow at t={t:.6g}")
-                y_new, ZE, solve_real = self._stage_solve(t, y, h, inputs, stats, ay)
+                y_new, ze_or_none, solve_real = self._stage_solve(t, y, h, inputs, stats, ay)
+                assert ze_or_none is not None
+                ZE = ze_or_none
                 err = solve_real(f + ZE)
                 scale = np.abs(y)  # atol + max(|y|, |y_new|)·rtol, in place
                 np.maximum(scale, np.abs(y_new), out=scale)
