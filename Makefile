@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 OUT    ?= out/paper
 
-.PHONY: demo test lint typecheck pytest bench clean
+.PHONY: demo test lint typecheck pytest bench bench-analysis clean
 
 $(VENV)/.base-installed: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -32,6 +32,10 @@ test: lint pytest
 
 bench: $(VENV)/.base-installed
 	OPENBLAS_NUM_THREADS=1 $(PY) benchmarks/bench_simulate.py
+
+# H-infinity and certificates against control.norm (needs the slycot extra) and cvxpy
+bench-analysis: $(VENV)/.base-installed
+	cd benchmarks && OPENBLAS_NUM_THREADS=1 ../$(PY) bench_analysis.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

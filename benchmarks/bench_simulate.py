@@ -53,6 +53,9 @@ import continuum_ctrl as cc  # noqa: E402
 FloatArray = NDArray[np.float64]
 R = TypeVar("R")
 
+RAW: dict[str, list[dict[str, Any]]] = {"compare": [], "large": []}
+"""Every measured number, for ``--json`` (read by ``benchmarks/plot_scaling.py``)."""
+
 DEFAULT_SIZES = (100, 500, 1000)
 DEFAULT_LARGE_SIZES = (10**4, 10**5, 10**6)
 
@@ -209,6 +212,18 @@ def compare(sizes: Sequence[int], repeat: int) -> tuple[list[list[str]], list[li
             if auto_is == "radau"
             else continuum_route(problem, method="radau", sampled=True)
         )
+        RAW["compare"].append(
+            {
+                "n": n,
+                "python_control_s": t_pc,
+                "auto_s": t_auto,
+                "auto_method": auto_is,
+                "radau_s": t_radau,
+                "auto_rel_diff_same_samples": relative_difference(s_auto.positions, x_pc),
+                "radau_rel_diff_same_samples": relative_difference(s_radau.positions, x_pc),
+                "auto_rel_diff_smooth_w": relative_difference(r_auto.positions, x_pc),
+            }
+        )
         timing.append(
             [
                 f"{n}",
@@ -299,6 +314,7 @@ def large_n(sizes: Sequence[int], repeat: int, samples: int = 41) -> list[list[s
         seconds = statistics.median(r["seconds"] for r in runs)
         last = runs[-1]
         peak = max(r["peak_mib"] for r in runs)
+        RAW["large"].append({**last, "seconds": seconds, "peak_mib": peak, "runs": len(runs)})
         rows.append(
             [
                 f"{n:,}",
@@ -366,6 +382,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=1,
         help="runs per size in the large-N part (default 1)",
     )
+    parser.add_argument("--json", metavar="FILE", help="also write every number as JSON")
     args = parser.parse_args(argv)
     if any(n < 2 for n in [*args.sizes, *args.large_sizes]):
         parser.error("agent counts must be >= 2")
@@ -442,6 +459,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             "subtracts the peak after imports and problem set-up, and includes the result "
             "array."
         )
+    if args.json:
+        import json
+
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({"machine": machine_summary(), "repeat": args.repeat, **RAW}, fh, indent=2)
+            fh.write("\n")
     return 0
 
 
