@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import sys
 import tempfile
@@ -414,10 +415,10 @@ def _axis_values(text: str) -> list[float]:
 def _configure_sweep(parser: argparse.ArgumentParser) -> None:
     from .sweep import DEFAULT_METRICS, METRICS
 
-    parser.add_argument("scenario", type=Path, help="scenario file (TOML): D, K, N defaults")
+    parser.add_argument("scenario", type=_path, help="scenario file (TOML): D, K, N defaults")
     parser.add_argument(
         "--out",
-        type=Path,
+        type=_path,
         required=True,
         metavar="DIR",
         help="directory for sweep.png, sweep.csv and sweep.json (created if missing)",
@@ -439,6 +440,14 @@ def _configure_sweep(parser: argparse.ArgumentParser) -> None:
         metavar="'d1 d2'",
         help="a diffusion to sweep (repeatable): two numbers for diag(d1, d2) or four for "
         "a 2x2 matrix; default the scenario's D",
+    )
+    parser.add_argument(
+        "--reaction",
+        type=_two_or_four("--reaction"),
+        action="append",
+        metavar="'l1 l2'",
+        help="a reaction term Λ to sweep (repeatable; issue 6's x_t = D x_θθ + Λ x): two "
+        "numbers for diag(l1, l2) or four for a 2x2 matrix; default the scenario's Λ",
     )
     parser.add_argument(
         "--agents",
@@ -471,16 +480,26 @@ def _configure_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
 
 
-def _diffusion(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.replace(",", " ").split()]
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--D takes 2 or 4 numbers, got {text!r}") from exc
-    if len(values) not in (2, 4):
-        raise argparse.ArgumentTypeError(
-            f"--D takes 2 numbers (diagonal) or 4 (row-major 2x2), got {text!r}"
-        )
-    return values
+def _two_or_four(option: str) -> Callable[[str], list[float]]:
+    """argparse type: 2 numbers (a diagonal) or 4 (a row-major 2x2) for ``option``."""
+
+    def parse(text: str) -> list[float]:
+        try:
+            values = [float(v) for v in text.replace(",", " ").split()]
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(
+                f"{option} takes 2 or 4 numbers, got {text!r}"
+            ) from exc
+        if len(values) not in (2, 4) or not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(
+                f"{option} takes 2 finite numbers (diagonal) or 4 (row-major 2x2), got {text!r}"
+            )
+        return values
+
+    return parse
+
+
+_diffusion = _two_or_four("--D")
 
 
 @contextlib.contextmanager
@@ -529,6 +548,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
             except ParameterError as exc:
                 raise ParameterError(f"--D: {exc}") from exc
             diffusions.append(matrix)
+    reactions = None
+    if args.reaction:
+        reactions = [np.diag(v) if len(v) == 2 else np.reshape(v, (2, 2)) for v in args.reaction]
     out = _output_dir(args.out)
     progress = _progress(args.quiet)
     with _sweep_executor(args.executor, args.scheduler) as executor:
@@ -539,6 +561,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
             out_dir=out,
             executor=executor,
             diffusions=diffusions,
+            reactions=reactions,
             n_agents=None if args.sizes is None else list(args.sizes),
             metrics=args.metrics,
             progress=progress,
@@ -556,7 +579,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         stable = "stable" in result.metrics and int(np.nansum(result.column("stable")))
         counted = f", {stable} of {len(result.records)} stable" if stable is not False else ""
         print(
-            f"{scenario.name}: swept {shape} (D, N, k1, k2) grid points{counted} in "
+            f"{scenario.name}: swept {shape} ((D, Λ), N, k1, k2) grid points{counted} in "
             f"{result.seconds:.3g} s ({result.executor})"
         )
         print(f"  wrote sweep.png, sweep.csv, sweep.json to {out}")

@@ -11,7 +11,10 @@ Grids:
   K = diag(k1, k2) over the product K1 × K2 — for diagonal D each axis is the scalar chain
   of DESIGN.md §2, exponentially stable exactly when k > −1;
 - ``gains=[K, K, …]`` (a *list*): those gains, each two numbers (diagonal) or a 2 × 2 matrix;
-- ``diffusions`` and ``n_agents``: further axes (default: the scenario's D and N).
+- ``diffusions`` and ``n_agents``: further axes (default: the scenario's D and N);
+- ``reactions``: reaction terms Λ of the general class (issue 6), combined with each D on
+  the first axis (the "models"); a general scenario (boundary types, advection,
+  distributed disturbance, outputs) keeps all its other settings at every point.
 
 Execution: every grid point is a plain, picklable :class:`SweepPoint`; chunks of points are
 evaluated by :func:`evaluate_points` through any :class:`concurrent.futures.Executor` —
@@ -52,6 +55,7 @@ from .errors import ParameterError
 from .model import FormationNetwork
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
     from matplotlib.cm import ScalarMappable
 
@@ -120,6 +124,9 @@ class SweepPoint:
     n_agents : int
     metrics : tuple of str
         Names from :data:`METRICS`.
+    reaction : tuple of tuples
+        Λ (2 × 2); zero for the paper's system.
+    template : FormationNetwork or None
     """
 
     index: int
@@ -127,6 +134,10 @@ class SweepPoint:
     gain: Matrix2
     n_agents: int
     metrics: tuple[str, ...]
+    reaction: Matrix2 = ((0.0, 0.0), (0.0, 0.0))
+    template: Any = None
+    """A general network (issue 6) whose other settings the point keeps, or None for the
+    paper's FormationNetwork(D, K) (Λ = 0) / ParabolicNetwork(D, K, reaction=Λ)."""
 
 
 def evaluate_point(point: SweepPoint) -> dict[str, Any]:
@@ -145,9 +156,11 @@ def evaluate_point(point: SweepPoint) -> dict[str, Any]:
         "D": [list(r) for r in point.diffusion],
         "K": [list(r) for r in point.gain],
     }
+    if point.template is not None or np.any(point.reaction):
+        record["reaction"] = [list(r) for r in point.reaction]
     wanted = set(point.metrics)
     try:
-        net = FormationNetwork(np.array(point.diffusion), np.array(point.gain))
+        net = _network(point)
         n = point.n_agents
         decay: float | None = None
         if wanted & {"decay_rate", "stable", "hinf_leader", "hinf_formation"}:
@@ -161,7 +174,11 @@ def evaluate_point(point: SweepPoint) -> dict[str, Any]:
             ("hinf_formation", "w->formation_error"),
         ):
             if name in wanted:
-                record[name] = hinf_norm(net, n, channel=channel, decay_rate=decay).hinf
+                record[name] = (
+                    hinf_norm(net, n, channel=channel, decay_rate=decay).hinf
+                    if channel in net.channels
+                    else None  # e.g. no leader error at a Dirichlet leader
+                )
         if "certified_stable" in wanted:
             record["certified_stable"] = natural_stability_certificate(net, n).verified
         if "certified_decay_rate" in wanted:
@@ -180,11 +197,42 @@ def evaluate_point(point: SweepPoint) -> dict[str, Any]:
     return record
 
 
+def _network(point: SweepPoint) -> FormationNetwork:
+    """The point's network: the paper's when Λ = 0 and no template, else a general one."""
+    d, k, lam = np.array(point.diffusion), np.array(point.gain), np.array(point.reaction)
+    t = point.template
+    if t is None:
+        if not np.any(lam):
+            return FormationNetwork(d, k)
+        from .parabolic import ParabolicNetwork
+
+        return ParabolicNetwork(d, k, reaction=lam)
+    from .parabolic import ParabolicNetwork
+
+    return ParabolicNetwork(
+        d,
+        k,
+        t.formation,
+        anchor=t.anchor,
+        advection=t.advection,
+        reaction=lam,
+        anchor_boundary=t.anchor_boundary,
+        leader_boundary=t.leader_boundary,
+        disturbance_location=t.disturbance_location,
+        disturbance_profile=t.disturbance_profile if t.disturbance_location != "leader" else None,
+        outputs=t.output_specs,
+        scheme=t.scheme,
+    )
+
+
 def _decay_rate(net: FormationNetwork, n: int) -> tuple[float, str]:
     from .analysis.large import self_adjoint_decay_rate
     from .analysis.spectrum import closed_loop_spectrum
 
     k = net.gain
+    if not net.is_paper_case:  # the banded self-adjoint route is the paper chain's
+        method = "dense" if 2 * n <= _DENSE_SPECTRUM_MAX_STATES else "shift-invert"
+        return closed_loop_spectrum(net, n, method=method).decay_rate, method
     if np.array_equal(k, k.T):
         return self_adjoint_decay_rate(net, n), "self-adjoint (banded Cholesky)"
     method = "dense" if 2 * n <= _DENSE_SPECTRUM_MAX_STATES else "shift-invert"
@@ -204,13 +252,14 @@ class SweepResult:
     Attributes
     ----------
     records : tuple of dict
-        One JSON-ready record per grid point, in flat order (diffusion, N, gain).
+        One JSON-ready record per grid point, in flat order (model (D, Λ), N, gain).
     metrics : tuple of str
     k1_values, k2_values : tuple of float or None
         The diagonal-gain axes (``gains=(K1, K2)``), else None.
     gains : tuple of 2 × 2 tuples
         The gains in sweep order (per diffusion and N).
     diffusions : tuple of 2 × 2 tuples
+        D of each model on the first axis (the product of the swept D and Λ, D major).
     n_values : tuple of int
     scenario : str
         The scenario's name.
@@ -230,6 +279,9 @@ class SweepResult:
     scenario: str
     executor: str
     seconds: float
+    reactions: tuple[Matrix2, ...] | None = None
+    """Λ of each model on the first axis (aligned with :attr:`diffusions`), or None when
+    every point has Λ = 0."""
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -275,10 +327,16 @@ class SweepResult:
                     "k1": None if self.k1_values is None else list(self.k1_values),
                     "k2": None if self.k2_values is None else list(self.k2_values),
                     "D": [[list(r) for r in d] for d in self.diffusions],
+                    **(
+                        {}
+                        if self.reactions is None
+                        else {"reaction": [[list(r) for r in m] for m in self.reactions]}
+                    ),
                     "n_agents": list(self.n_values),
                 },
                 "shape": list(self.shape),
-                "order": "diffusion, n_agents, gain (k1 major, k2 minor for axis sweeps)",
+                "order": "model (D, or the (D, Λ) pairs of axes.D and axes.reaction), "
+                "n_agents, gain (k1 major, k2 minor for axis sweeps)",
                 "executor": self.executor,
                 "seconds": self.seconds,
                 "points": list(self.records),
@@ -297,6 +355,9 @@ class SweepResult:
         """One row per point: index, N, D and K entries, the metrics, seconds, error."""
         p = Path(path)
         head = ["index", "n_agents", "D11", "D12", "D21", "D22", "K11", "K12", "K21", "K22"]
+        lam = self.reactions is not None
+        if lam:
+            head += ["L11", "L12", "L21", "L22"]
         extra = ["decay_method"] if "decay_method" in _keys(self.records) else []
         fields = [*head, *self.metrics, *extra, "seconds", "error"]
         with p.open("w", newline="") as fh:
@@ -305,6 +366,8 @@ class SweepResult:
             for r in self.records:
                 d, k = np.asarray(r["D"]).ravel(), np.asarray(r["K"]).ravel()
                 row: list[Any] = [r["index"], r["n_agents"], *d.tolist(), *k.tolist()]
+                if lam:
+                    row += np.asarray(r.get("reaction", np.zeros((2, 2)))).ravel().tolist()
                 row += [_csv_value(r.get(m)) for m in (*self.metrics, *extra)]
                 row += [f"{r['seconds']:.6g}", r.get("error") or ""]
                 writer.writerow(row)
@@ -363,14 +426,20 @@ class SweepResult:
                     edgecolor="0.4",
                     linewidth=0.0,
                 )
-            for line in (ax.axvline, ax.axhline):
-                line(-1.0, color="k", linestyle="--", linewidth=1.0)
+            handles: list[Artist] = [
+                Patch(facecolor="0.75", edgecolor="0.4", hatch="xx", label="unstable (chain)")
+            ]
+            if self.reactions is None:  # k = −1 is the paper system's boundary (DESIGN §2)
+                for line in (ax.axvline, ax.axhline):
+                    line(-1.0, color="k", linestyle="--", linewidth=1.0)
+                handles.insert(
+                    0,
+                    Line2D(
+                        [], [], color="k", linestyle="--", label="k = −1 (PDE stability boundary)"
+                    ),
+                )
             ax.set_xlabel("k1 (K = diag(k1, k2))")
             ax.set_ylabel("k2")
-            handles = [
-                Line2D([], [], color="k", linestyle="--", label="k = −1 (PDE stability boundary)"),
-                Patch(facecolor="0.75", edgecolor="0.4", hatch="xx", label="unstable (chain)"),
-            ]
             ax.legend(handles=handles, loc="upper right", fontsize="small")
         else:
             ks = np.array([np.asarray(g) for g in self.gains])
@@ -383,8 +452,14 @@ class SweepResult:
         fig = ax.get_figure(root=True)
         assert fig is not None
         fig.colorbar(mesh, ax=ax, label=metric)
+        lam_text = (
+            ""
+            if self.reactions is None
+            else f", Λ = {np.round(np.asarray(self.reactions[diffusion]), 6).tolist()}"
+        )
         ax.set_title(
-            f"{metric}, chain of N = {n}, D = {np.round(d, 6).tolist()}", fontsize="medium"
+            f"{metric}, chain of N = {n}, D = {np.round(d, 6).tolist()}{lam_text}",
+            fontsize="medium",
         )
         return ax
 
@@ -491,6 +566,23 @@ def _diffusions(diffusions: Any, default: NDArray[np.float64]) -> tuple[Matrix2,
         except ParameterError as exc:
             raise ParameterError(f"`diffusions[{i}]`: {exc}") from exc
         out.append(_as_tuple(net.diffusion))
+    return tuple(out)
+
+
+def _reactions(reactions: Any, default: NDArray[np.float64]) -> tuple[Matrix2, ...]:
+    if reactions is None:
+        return (_as_tuple(np.asarray(default, dtype=float)),)
+    if not isinstance(reactions, (list, tuple)) or len(reactions) == 0:
+        raise ParameterError(
+            f"`reactions` must be a non-empty list of Λ (two numbers or 2 × 2 each), got "
+            f"{reactions!r}"
+        )
+    out = []
+    for i, lam in enumerate(reactions):
+        try:
+            out.append(_as_tuple(as_matrix2(f"reactions[{i}]", lam)))
+        except ParameterError as exc:
+            raise ParameterError(f"`reactions[{i}]`: {exc}") from exc
     return tuple(out)
 
 
@@ -612,6 +704,7 @@ def sweep(
     *,
     gains: Any = None,
     diffusions: Any = None,
+    reactions: Any = None,
     n_agents: int | Sequence[int] | None = None,
     metrics: Sequence[str] = DEFAULT_METRICS,
     executor: Any = None,
@@ -629,6 +722,9 @@ def sweep(
         gains themselves (two numbers or 2 × 2 each). Default: the scenario's K.
     diffusions : list of D, optional
         Default: the scenario's D.
+    reactions : list of Λ, optional
+        Reaction terms (two numbers or 2 × 2 each; issue 6): each D is combined with each
+        Λ on the first axis. Default: the scenario's Λ (zero for the paper's system).
     n_agents : int or list of int, optional
         Default: the scenario's N.
     metrics : sequence of str
@@ -647,21 +743,21 @@ def sweep(
     SweepResult
     """
     net = scenario.network
-    if not net.is_paper_case:  # each point rebuilds FormationNetwork(D, K): it would drop Λ, B…
-        raise ParameterError(
-            f"sweep covers the paper's class (D, K, N on the chain) only; scenario "
-            f"{scenario.name!r} uses the general parabolic keys (reaction, advection, boundary "
-            "types, distributed disturbance, outputs or the spectral scheme), which a sweep "
-            "would silently drop"
-        )
+    # a general network keeps its boundary types, advection, disturbance and outputs at
+    # every point; only D, K (and Λ) change
+    template = None if net.is_paper_case else net
     grid, k1, k2 = _gains(gains, net.gain)
     ds = _diffusions(diffusions, net.diffusion)
+    default_lam = getattr(net, "reaction", np.zeros((2, 2)))
+    lams = _reactions(reactions, default_lam)
+    models = [(d, lam) for d in ds for lam in lams]
     ns = _sizes(n_agents, scenario.n_agents)
     wanted = _metrics(metrics)
     points = [
-        SweepPoint(i, d, k, n, wanted)
-        for i, (d, n, k) in enumerate((d, n, k) for d in ds for n in ns for k in grid)
+        SweepPoint(i, d, k, n, wanted, lam, template)
+        for i, ((d, lam), n, k) in enumerate((m, n, k) for m in models for n in ns for k in grid)
     ]
+    general = template is not None or any(np.any(np.asarray(lam)) for lam in lams)
     t0 = time.perf_counter()
     records, how = _run(points, executor, chunksize, progress)
     return SweepResult(
@@ -670,11 +766,12 @@ def sweep(
         k1_values=k1,
         k2_values=k2,
         gains=grid,
-        diffusions=ds,
+        diffusions=tuple(d for d, _ in models),
         n_values=ns,
         scenario=scenario.name,
         executor=how,
         seconds=time.perf_counter() - t0,
+        reactions=tuple(lam for _, lam in models) if general else None,
     )
 
 
@@ -686,6 +783,7 @@ def run_sweep_from_scenario(
     out_dir: str | Path,
     executor: Any = None,
     diffusions: Any = None,
+    reactions: Any = None,
     n_agents: int | Sequence[int] | None = None,
     metrics: Sequence[str] = DEFAULT_METRICS,
     progress: Progress | None = None,
@@ -705,6 +803,7 @@ def run_sweep_from_scenario(
         scenario,
         gains=(k1, k2),
         diffusions=diffusions,
+        reactions=reactions,
         n_agents=n_agents,
         metrics=metrics,
         executor=executor,

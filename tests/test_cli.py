@@ -428,3 +428,28 @@ def test_sweep_with_a_dask_local_cluster(
         points[executor] = [{k: v for k, v in p.items() if k != "seconds"} for p in data["points"]]
         assert data["executor"] == ("serial" if executor == "serial" else "ClientExecutor")
     assert points["dask"] == points["serial"]
+
+
+def test_sweep_over_reaction(tmp_path: Path) -> None:
+    """--reaction adds Λ to the first axis. Reference: with Λ = λI and K = diag(k, k) the
+    chain is stable iff λ < dμ₁(k)² (Robin root, tan μ = −μ/k): for d = 0.015, λ = 0.1 that
+    holds at k = 8 (dμ₁² = 0.123) and fails at k = 2 (0.079); Λ = 0 is stable for both."""
+    out = tmp_path / "s"
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(out), "--k1", "2,8"]
+    argv += ["--k2", "8", "--reaction", "0 0", "--reaction", "0.1 0.1", "--agents", "30"]
+    argv += ["--metrics", "stable", "--executor", "serial", "--quiet"]
+    assert cli.main(argv) == 0
+    data = json.loads((out / "sweep.json").read_text())
+    assert data["shape"] == [2, 1, 2, 1]
+    assert [p["stable"] for p in data["points"]] == [True, True, False, True]
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [float(r["L11"]) for r in rows] == [0.0, 0.0, 0.1, 0.1]
+
+
+def test_sweep_reaction_needs_two_or_four_numbers(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["sweep", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "s")]
+    assert cli.main([*argv, "--reaction", "1 2 3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--reaction" in err

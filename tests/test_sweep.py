@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from _refusal import refused
 
-import continuum_ctrl as cc
 import continuum_ctrl.analysis.gains as gains_module
 from continuum_ctrl import FormationNetwork, Scenario
 from continuum_ctrl.analysis.spectrum import closed_loop_spectrum
@@ -104,7 +103,7 @@ def test_sweep_files_csv_json_png(tmp_path: Path) -> None:
     unstable points have H∞ = inf, written "inf" in CSV and null in JSON with stable=false).
     """
     scenario = tmp_path / "s.toml"
-    scenario.write_text('[network]\nn_agents = 8\n[leader]\nK = [5.0, 8.0]\n')
+    scenario.write_text("[network]\nn_agents = 8\n[leader]\nK = [5.0, 8.0]\n")
     out = tmp_path / "out"
     res = run_sweep_from_scenario(
         scenario, k1=list(K_AXIS), k2=list(K_AXIS), out_dir=out, executor="serial"
@@ -194,11 +193,53 @@ def test_sweep_arguments_refused() -> None:
         sweep(SCENARIO, executor="serial", chunksize=0)
 
 
-def test_sweep_refuses_general_networks() -> None:
-    """Reference: a sweep point is FormationNetwork(D, K); for a network with Λ (issue 6)
-    that would silently sweep a different PDE, so it is refused, naming the scenario."""
-    import tomllib
+def test_reaction_sweep_follows_the_robin_limit() -> None:
+    """Λ = λI, D = dI, Neumann leader under the proportional law: each axis is the Robin
+    problem with eigenvalues λ − dμ², tan μ = −μ/k (DESIGN §2 with the reaction shift), so
+    the PDE loop is stable iff λ < dμ₁(k)² for both axes. λ = 0.1, d = 0.015: dμ₁² is
+    0.037 (k = 0), 0.079 (k = 2), 0.123 (k = 8), 0.137 (k = 20), so exactly k1, k2 ∈ {8, 20}
+    are stable. Decay rate: min_j dμ₁(k_j)² − λ, matched by the chain at N = 40 to its O(h²)
+    error (≈ (μh)²/12·dμ² ≈ 5e-5 here, i.e. 1e-2 relative at the smallest margin)."""
+    from continuum_ctrl.analysis.robin import robin_eigenvalues
 
-    sc = cc.Scenario.from_dict(tomllib.loads("[network]\nreaction = [0.05, 0.05]\n"), name="r")
-    with pytest.raises(cc.ParameterError, match=r"sweep covers the paper's class.*'r'"):
-        sweep(sc, gains=([1.0], [1.0]), executor="serial")
+    d, lam, axis = 0.015, 0.1, (0.0, 2.0, 8.0, 20.0)
+    sc = Scenario(network=FormationNetwork([d, d], [5.0, 8.0]), n_agents=40)
+    res = sweep(sc, gains=(axis, axis), reactions=[[lam, lam]], executor="serial")
+    assert res.reactions == (((lam, 0.0), (0.0, lam)),)
+    limit = {k: -robin_eigenvalues(d, k, 1)[0] for k in axis}
+    k1, k2 = np.meshgrid(axis, axis, indexing="ij")
+    expected = np.vectorize(lambda a, b: limit[a] > lam and limit[b] > lam)(k1, k2)
+    np.testing.assert_array_equal(res.grid("stable") == 1.0, expected)
+    pde_rate = np.vectorize(lambda a, b: min(limit[a], limit[b]) - lam)(k1, k2)
+    np.testing.assert_allclose(res.grid("decay_rate"), pde_rate, rtol=1e-2, atol=1e-4)
+    assert res.to_dict()["axes"]["reaction"] == [[[lam, 0.0], [0.0, lam]]]
+
+
+def test_general_scenario_sweep_keeps_its_ends_and_outputs() -> None:
+    """examples/dirichlet_leader.toml (Dirichlet at both ends, distributed w, only the
+    formation-error output) swept over Λ: Dirichlet–Dirichlet reaction–diffusion is stable
+    iff λ < dπ² = 0.148 (closed form, issue 6), there is no leader-error channel, and at the
+    scenario's own Λ the point's H∞ is the scenario's certified H∞ (same network rebuilt)."""
+    path = Path(__file__).resolve().parent.parent / "examples" / "dirichlet_leader.toml"
+    sc = Scenario.from_toml(path)
+    metrics = ("stable", "hinf_leader", "hinf_formation")
+    res = sweep(
+        sc,
+        gains=([0.0], [0.0]),
+        reactions=[[0.0, 0.0], [0.1, 0.1], [0.2, 0.2]],
+        metrics=metrics,
+        executor="serial",
+    )
+    assert [r["stable"] for r in res.records] == [True, True, False]
+    assert all(r["hinf_leader"] is None for r in res.records)
+    cert = sc.certify(simulate=False)
+    assert res.records[0]["hinf_formation"] == pytest.approx(
+        cert.gains["w->formation_error"].hinf, rel=1e-12
+    )
+
+
+def test_bad_reactions_are_refused() -> None:
+    with refused(ParameterError, "`reactions"):
+        sweep(Scenario(), gains=([1.0], [1.0]), reactions=[[1.0, 2.0, 3.0]], executor="serial")
+    with refused(ParameterError, "`reactions`"):
+        sweep(Scenario(), gains=([1.0], [1.0]), reactions=[], executor="serial")
