@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._json import json_ready as _json_ready
 from ..discretize import ChainOperators
 from ..errors import ParameterError
 from .gains import CHANNELS, GainResult, frequency_response, hinf_norm
@@ -199,21 +200,6 @@ def _fmt(x: float | None) -> str:
     if x is None:
         return "unknown"
     return f"{x:.6g}" if np.isfinite(x) else "unbounded"
-
-
-def _json_ready(obj: Any) -> Any:
-    """Replace non-finite floats by None (JSON has no inf/NaN; the status fields say why)."""
-    if isinstance(obj, dict):
-        return {k: _json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_ready(v) for v in obj]
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def _structure(structure: str, n_agents: int) -> str:
