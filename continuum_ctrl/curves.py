@@ -55,6 +55,7 @@ from ._validate import as_float_array, as_matrix2, as_spd_matrix2, as_vector2, f
 from .errors import ParameterError
 
 __all__ = [
+    "FAMILIES",
     "CurvedFormation",
     "arc",
     "hyperbolic",
@@ -96,6 +97,9 @@ class CurvedFormation:
         x̄'(0).
     family : str
         The family's name (for reports).
+    parameters : mapping, optional
+        The family's own parameters (radius, angle, …) as given to its constructor, kept
+        for reports and scenario files (:meth:`to_dict`).
     """
 
     diffusion: FloatArray
@@ -104,6 +108,7 @@ class CurvedFormation:
     start: FloatArray
     start_slope: FloatArray
     family: str = "custom"
+    parameters: tuple[tuple[str, Any], ...] = ()
 
     def __init__(
         self,
@@ -113,6 +118,7 @@ class CurvedFormation:
         start: ArrayLike,
         start_slope: ArrayLike,
         family: str = "custom",
+        parameters: dict[str, Any] | None = None,
     ) -> None:
         object.__setattr__(self, "diffusion", frozen_array(as_spd_matrix2("diffusion", diffusion)))
         object.__setattr__(self, "advection", frozen_array(as_matrix2("advection", advection)))
@@ -122,6 +128,7 @@ class CurvedFormation:
             self, "start_slope", frozen_array(as_vector2("start_slope", start_slope))
         )
         object.__setattr__(self, "family", str(family))
+        object.__setattr__(self, "parameters", tuple((parameters or {}).items()))
 
     # -- the ODE ------------------------------------------------------------------------
     @property
@@ -185,9 +192,67 @@ class CurvedFormation:
             [-robin_eigenvalues(self.diffusion[j, j], k[j, j], 1)[0] for j in range(2)]
         )
 
+    def with_start(self, start: ArrayLike, start_slope: ArrayLike) -> CurvedFormation:
+        """The solution of the same ODE (same D, B, Λ) with other x̄(0), x̄'(0)."""
+        return CurvedFormation(
+            self.diffusion, self.advection, self.reaction, start, start_slope, "custom"
+        )
+
+    def l2_distance(self, other: CurvedFormation) -> float:
+        r"""‖x̄ − x̃‖ in L2(0, 1) to a solution of the same ODE, in closed form.
+
+        The difference solves the same ODE, :math:`e(\theta) = S e^{\theta M} \delta z_0`
+        (S picks the position block), so :math:`\int_0^1 |e|^2 = \delta z_0^T G \delta z_0`
+        with the Gramian :math:`G = \int_0^1 e^{M^T\theta} S^T S e^{M\theta} d\theta`,
+        computed exactly by Van Loan's block exponential
+        :math:`\exp\begin{bmatrix}-M^T & S^T S\\ 0 & M\end{bmatrix} =
+        \begin{bmatrix}\cdot & F_{12}\\ 0 & e^M\end{bmatrix}`, :math:`G = e^{M^T} F_{12}`.
+        """
+        m = self.system_matrix
+        if not np.array_equal(m, other.system_matrix):
+            raise ParameterError(
+                "`other` must solve the same ODE (same D, B, Λ) for the closed-form distance"
+            )
+        s = np.diag([1.0, 1.0, 0.0, 0.0])
+        big = la.expm(np.block([[-m.T, s], [np.zeros((4, 4)), m]]))
+        gram = big[4:, 4:].T @ big[:4, 4:]
+        dz = np.concatenate([self.start - other.start, self.start_slope - other.start_slope])
+        return float(np.sqrt(max(float(dz @ gram @ dz), 0.0)))
+
+    def settled(self, anchor: ArrayLike, gain: ArrayLike) -> CurvedFormation:
+        r"""The curve the swarm settles on when the anchor sits at ``anchor`` instead of x̄(0).
+
+        Under the proportional law with a Neumann leader and w = 0 the equilibrium solves
+        the same ODE with :math:`x(0) = p` and
+        :math:`x'(1) = -K x(1) + K\bar x(1) + \bar x'(1)`. With
+        :math:`e^{M} = [\Phi_{ij}]` (2 × 2 blocks), :math:`x(1) = \Phi_{11} p + \Phi_{12} s`,
+        :math:`x'(1) = \Phi_{21} p + \Phi_{22} s`, so the unknown slope s = x'(0) solves
+
+        .. math:: (\Phi_{22} + K\Phi_{12})\, s = K\bar x(1) + \bar x'(1)
+                  - (\Phi_{21} + K\Phi_{11})\, p .
+
+        For B = Λ = 0 this is :meth:`continuum_ctrl.model.FormationNetwork.settled_formation`.
+
+        Raises
+        ------
+        ParameterError
+            If the matrix is singular (no unique equilibrium: the loop is marginal).
+        """
+        p = as_vector2("anchor", anchor)
+        k = as_matrix2("gain", gain)
+        phi = la.expm(self.system_matrix)
+        lhs = phi[2:, 2:] + k @ phi[:2, 2:]
+        rhs = k @ self.at_leader + self.leader_slope - (phi[2:, :2] + k @ phi[:2, :2]) @ p
+        if abs(np.linalg.det(lhs)) < 1e-12 * max(1.0, float(np.abs(lhs).max()) ** 2):
+            raise ParameterError(
+                f"`gain` K = {k.tolist()}: Φ22 + KΦ12 is singular, no unique equilibrium"
+            )
+        return self.with_start(p, np.linalg.solve(lhs, rhs))
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "family": self.family,
+            "parameters": dict(self.parameters),
             "diffusion": self.diffusion.tolist(),
             "advection": self.advection.tolist(),
             "reaction": self.reaction.tolist(),
@@ -201,7 +266,7 @@ def _from_roots(
     diffusion: ArrayLike, sum_roots: float, product_roots: float
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     d = as_spd_matrix2("diffusion", diffusion)
-    return d, -sum_roots * d, product_roots * d
+    return d, -sum_roots * d + 0.0, product_roots * d + 0.0  # + 0.0: no signed zeros
 
 
 def line(coefficients: ArrayLike, diffusion: ArrayLike = (1.0, 1.0)) -> CurvedFormation:
@@ -210,7 +275,10 @@ def line(coefficients: ArrayLike, diffusion: ArrayLike = (1.0, 1.0)) -> CurvedFo
     if a.shape != (2, 2):
         raise ParameterError(f"`coefficients` must be 2 × 2 [[a1, a2], [a3, a4]], got {a.shape}")
     d = as_spd_matrix2("diffusion", diffusion)
-    return CurvedFormation(d, np.zeros((2, 2)), np.zeros((2, 2)), a[:, 0], a[:, 1], "line")
+    return CurvedFormation(
+        d, np.zeros((2, 2)), np.zeros((2, 2)), a[:, 0], a[:, 1], "line",
+        {"coefficients": a.tolist()},
+    )
 
 
 def arc(
@@ -233,7 +301,8 @@ def arc(
     d, b, lam = _from_roots(diffusion, 0.0, alpha**2)
     start = [r * np.cos(phi), rho * r * np.sin(phi)]
     slope = [-r * alpha * np.sin(phi), rho * r * alpha * np.cos(phi)]
-    return CurvedFormation(d, b, lam, start, slope, "arc")
+    params = {"radius": r, "angle": alpha, "start_angle": phi, "ratio": rho}
+    return CurvedFormation(d, b, lam, start, slope, "arc", params)
 
 
 def sinusoid(
@@ -248,7 +317,10 @@ def sinusoid(
     w = _positive("frequency", frequency)
     ph = as_vector2("phase", phase)
     d, b, lam = _from_roots(diffusion, 0.0, w**2)
-    return CurvedFormation(d, b, lam, amp * np.sin(ph), amp * w * np.cos(ph), "sinusoid")
+    params = {"amplitude": amp.tolist(), "frequency": w, "phase": ph.tolist()}
+    return CurvedFormation(
+        d, b, lam, amp * np.sin(ph), amp * w * np.cos(ph), "sinusoid", params
+    )
 
 
 def modulated(
@@ -267,7 +339,8 @@ def modulated(
     d, b, lam = _from_roots(diffusion, 2.0 * s, s**2 + w**2)
     start = amp * np.sin(ph)
     slope = amp * (s * np.sin(ph) + w * np.cos(ph))
-    return CurvedFormation(d, b, lam, start, slope, "modulated")
+    params = {"amplitude": amp.tolist(), "growth": s, "frequency": w, "phase": ph.tolist()}
+    return CurvedFormation(d, b, lam, start, slope, "modulated", params)
 
 
 def hyperbolic(
@@ -282,4 +355,15 @@ def hyperbolic(
     a = as_vector2("cosh_part", cosh_part)
     b_ = as_vector2("sinh_part", sinh_part)
     d, b, lam = _from_roots(diffusion, 0.0, -(k**2))
-    return CurvedFormation(d, b, lam, a, k * b_, "hyperbolic")
+    params = {"rate": k, "cosh_part": a.tolist(), "sinh_part": b_.tolist()}
+    return CurvedFormation(d, b, lam, a, k * b_, "hyperbolic", params)
+
+
+FAMILIES = {
+    "line": line,
+    "arc": arc,
+    "sinusoid": sinusoid,
+    "modulated": modulated,
+    "hyperbolic": hyperbolic,
+}
+"""Family name → constructor (the scenario key ``[formation] family``)."""

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_matrix2, frozen_array
+from .curves import CurvedFormation
 from .discretize import Chain, Operators, ParabolicChainOperators
 from .errors import ParameterError
 from .formation import LinearFormation
@@ -53,10 +54,17 @@ class ParabolicNetwork(FormationNetwork):
     gain : array_like, optional
         Leader gain K (law (13), u = −K y(1)); must be zero (the default) for a Dirichlet
         leader, whose position is the control.
-    formation, anchor
+    formation : LinearFormation, CurvedFormation or array_like, optional
+        The target: a straight segment (coefficients, as for
+        :class:`~continuum_ctrl.model.FormationNetwork`) or a
+        :class:`~continuum_ctrl.curves.CurvedFormation` (issue 7). A curve carries its own
+        D, B and Λ (it is an equilibrium of exactly that protocol): D must equal
+        ``diffusion``; B and Λ are taken from the curve when not given, and refused when
+        given and different.
+    anchor
         As for :class:`~continuum_ctrl.model.FormationNetwork`.
-    advection, reaction : array_like
-        B and Λ (two numbers = diagonal, or 2×2). Default 0.
+    advection, reaction : array_like, optional
+        B and Λ (two numbers = diagonal, or 2×2). Default 0 (the curve's with a curve).
     anchor_boundary, leader_boundary : Boundary or str
         The ends (default Dirichlet anchor, Neumann leader: the paper).
     disturbance_location : {"leader", "distributed"}
@@ -77,16 +85,17 @@ class ParabolicNetwork(FormationNetwork):
     disturbance_profile: Profile
     output_specs: tuple[OutputSpec, ...]
     scheme: str
+    curve: CurvedFormation | None
 
     def __init__(
         self,
         diffusion: ArrayLike,
         gain: ArrayLike = (0.0, 0.0),
-        formation: LinearFormation | ArrayLike | None = None,
+        formation: LinearFormation | CurvedFormation | ArrayLike | None = None,
         *,
         anchor: ArrayLike = (0.0, 0.0),
-        advection: ArrayLike = (0.0, 0.0),
-        reaction: ArrayLike = (0.0, 0.0),
+        advection: ArrayLike | None = None,
+        reaction: ArrayLike | None = None,
         anchor_boundary: Boundary | str = "dirichlet",
         leader_boundary: Boundary | str = "neumann",
         disturbance_location: str = "leader",
@@ -94,7 +103,10 @@ class ParabolicNetwork(FormationNetwork):
         outputs: Sequence[OutputSpec | str] | None = None,
         scheme: str = "chain",
     ) -> None:
-        super().__init__(diffusion, gain, formation, anchor=anchor)
+        curve = formation if isinstance(formation, CurvedFormation) else None
+        line = None if isinstance(formation, CurvedFormation) else formation
+        super().__init__(diffusion, gain, line, anchor=anchor)
+        advection, reaction = _curve_terms(curve, self.diffusion, advection, reaction)
         if scheme not in ("chain", "spectral"):
             raise ParameterError(f"`network.scheme` must be 'chain' or 'spectral', got {scheme!r}")
         anchor_b = _boundary(anchor_boundary, "anchor.boundary")
@@ -141,6 +153,85 @@ class ParabolicNetwork(FormationNetwork):
         object.__setattr__(self, "disturbance_profile", profile)
         object.__setattr__(self, "output_specs", specs)
         object.__setattr__(self, "scheme", scheme)
+        object.__setattr__(self, "curve", curve)
+
+    # -- the target formation (straight segment or curve) ---------------------------------
+    @property
+    def formation(self) -> LinearFormation | CurvedFormation:  # type: ignore[override]
+        """The target x̄: the curve when one was given, else the straight segment (8)."""
+        return self.curve if self.curve is not None else self.leader.formation
+
+    @property
+    def anchor_mismatch(self) -> bool:
+        if self.curve is None:
+            return super().anchor_mismatch
+        scale = max(1.0, self.curve.size())
+        return bool(np.abs(self.anchor_offset).max() > 1e-12 * scale)
+
+    def settled_formation(self) -> Any:
+        """The equilibrium reached under the proportional law with w = 0 (see the base class);
+        for a curve, :meth:`~continuum_ctrl.curves.CurvedFormation.settled` (Dirichlet
+        anchor, Neumann leader only)."""
+        if self.curve is None:
+            return super().settled_formation()
+        self._require_paper_ends("the settled curve")
+        return self.curve.settled(self.anchor, self.gain)
+
+    def settled_error(self) -> float:
+        """‖x_settled − x̄‖ in L2(0, 1) (closed form for lines and curves alike)."""
+        if self.curve is None:
+            return super().settled_error()
+        return self.settled_formation().l2_distance(self.curve)
+
+    def _require_paper_ends(self, what: str) -> None:
+        if self.anchor_boundary.kind != "dirichlet" or self.leader_boundary.kind != "neumann":
+            raise ParameterError(
+                f"{what} is derived for a Dirichlet anchor and a Neumann leader, got "
+                f"`anchor.boundary` = {self.anchor_boundary.kind!r}, `leader.boundary` = "
+                f"{self.leader_boundary.kind!r}"
+            )
+
+    def leader_feedforward(self) -> FloatArray:
+        r"""The leader's feed-forward f in the positions' law (u_x = f − K (x(1) − x̄(1))).
+
+        Neumann leader :math:`x_\theta(1) = u_x + w`: :math:`f = \bar x'(1)` (the paper's
+        (9)); Robin :math:`x_\theta(1) = -R_1 x(1) + u_x + w`:
+        :math:`f = \bar x'(1) + R_1 \bar x(1)`; Dirichlet :math:`x(1) = u_x`:
+        :math:`f = \bar x(1)`. Each makes y = x − x̄ obey the error end condition.
+        """
+        f = self.formation
+        slope = f.leader_slope if isinstance(f, CurvedFormation) else f.slope
+        if self.leader_boundary.dirichlet:
+            return np.asarray(f.at_leader, dtype=float)
+        if self.leader_boundary.kind == "robin":
+            return np.asarray(slope + self.leader_boundary.robin @ f.at_leader, dtype=float)
+        return np.asarray(slope, dtype=float)
+
+    def chain_residual(self, n_agents: int | Chain) -> FloatArray | None:
+        r"""The forcing r that a curve leaves on the discretised chain (None for a line).
+
+        A curve solves the PDE's equilibrium equation exactly, but not the chain's: in the
+        positions :math:`\dot x = A x + E\,p + B(u_x + w)`, so in
+        :math:`y = x - \bar x_h` (:math:`\bar x_h` the curve at the nodes)
+
+        .. math:: \dot y = (A - BKC)\,y + B w + E\,(p - \bar x(0)) + r, \qquad
+                  r = A\bar x_h + E\,\bar x(0) + B f,
+
+        with f the leader's feed-forward (:meth:`leader_feedforward`). r is the local
+        truncation error of the scheme on x̄ (O(h²) inside, O(h) in the ghost-node row of
+        a flux end, which still gives an O(h²) steady error), so the chain settles O(h²)
+        from the curve and the simulation reports that true error. On a straight line r
+        is 0 in exact arithmetic; lines skip it, which keeps the paper's numbers
+        bit-identical.
+        """
+        if self.curve is None:
+            return None
+        ops = self.operators(n_agents)
+        xbar = ops.join(self.curve.position(ops.theta))
+        r = ops.A @ xbar + ops.B @ self.leader_feedforward()
+        if self.anchor_boundary.dirichlet:
+            r = r + ops.E @ self.curve.offset
+        return np.asarray(r, dtype=float)
 
     @property
     def is_paper_case(self) -> bool:
@@ -148,6 +239,7 @@ class ParabolicNetwork(FormationNetwork):
         paper's two outputs: then every number equals the paper network's."""
         return (
             self.scheme == "chain"
+            and self.curve is None
             and not np.any(self.advection)
             and not np.any(self.reaction)
             and self.anchor_boundary.kind == "dirichlet"
@@ -230,13 +322,20 @@ class ParabolicNetwork(FormationNetwork):
         r"""How far x̄ is from an equilibrium of the PDE (0 when the error model is exact).
 
         The error coordinates assume that x̄ solves the PDE and the non-controlled end
-        conditions: for :math:`\bar x = a + c\theta`,
+        conditions. A curve solves the PDE's equilibrium equation by construction (its D, B,
+        Λ are the network's); a free/Robin anchor needs :math:`\bar x'(0) = R_0\,\bar x(0)`.
+        For :math:`\bar x = a + c\theta`,
         :math:`D\bar x'' + B\bar x' + \Lambda\bar x = Bc + \Lambda a + \Lambda c\,\theta`
         must vanish, and a free/Robin anchor needs :math:`c = R_0\,\bar x(0)`. (The
         leader's feed-forward absorbs its own end condition; a Dirichlet anchor's offset
         is carried as an affine term.)
         """
-        a, c = self.formation.offset, self.formation.slope
+        if self.curve is not None:
+            if self.anchor_boundary.dirichlet:
+                return 0.0
+            gap = self.curve.start_slope - self.anchor_boundary.robin @ self.curve.offset
+            return float(np.abs(gap).max())
+        a, c = self.leader.formation.offset, self.leader.formation.slope
         res = [self.advection @ c + self.reaction @ a, self.reaction @ c]
         if not self.anchor_boundary.dirichlet:
             res.append(c - self.anchor_boundary.robin @ a)
@@ -261,6 +360,42 @@ class ParabolicNetwork(FormationNetwork):
         if self.disturbance_location == "leader":
             return {"location": "leader"}
         return {"location": "distributed", "profile": self.disturbance_profile.to_json()}
+
+
+def _curve_terms(
+    curve: CurvedFormation | None,
+    diffusion: FloatArray,
+    advection: ArrayLike | None,
+    reaction: ArrayLike | None,
+) -> tuple[ArrayLike, ArrayLike]:
+    """B and Λ of the network: the curve's (refusing given ones that differ), else 0."""
+    if curve is None:
+        return (
+            (0.0, 0.0) if advection is None else advection,
+            (0.0, 0.0) if reaction is None else reaction,
+        )
+    if not np.allclose(diffusion, curve.diffusion, rtol=1e-12, atol=0.0):
+        raise ParameterError(
+            f"`network.D` = {diffusion.tolist()} differs from the D = "
+            f"{curve.diffusion.tolist()} the {curve.family!r} formation was designed for "
+            "(`formation.family`); build the curve with the network's D"
+        )
+    out = []
+    for key, given, own in (
+        ("network.advection", advection, curve.advection),
+        ("network.reaction", reaction, curve.reaction),
+    ):
+        if given is not None:
+            g = as_matrix2(key, given)
+            scale = max(1.0, float(np.abs(own).max()))
+            if not np.allclose(g, own, rtol=1e-12, atol=1e-14 * scale):
+                raise ParameterError(
+                    f"`{key}` = {g.tolist()} does not match the {curve.family!r} formation "
+                    f"(`formation.family`), which is an equilibrium only with {own.tolist()}; "
+                    f"leave `{key}` out to take it from the curve"
+                )
+        out.append(own)
+    return out[0], out[1]
 
 
 def _boundary(value: Boundary | str, name: str) -> Boundary:

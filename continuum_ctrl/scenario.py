@@ -20,6 +20,8 @@ misspelt keys are refused with the closest valid key.
     [anchor]
     position = [0.0, 0.0]
     boundary = "dirichlet"    # "dirichlet" (fixed) | "neumann" (free) | "robin" (+ robin = R0)
+    fix = "none"              # "none" | "move": put the anchor at x̄(0) (issue 7, item 3);
+                              # the report shows the error the requested position leaves
 
     [leader]
     K = [5.0, 8.0]            # two numbers = diagonal, or a 2x2 matrix
@@ -27,6 +29,12 @@ misspelt keys are refused with the closest valid key.
 
     [formation]
     coefficients = [[0.0, 1.0], [0.0, 0.5]]   # [[a1, a2], [a3, a4]], eq. (8)
+    family = "line"           # curved formations (issue 7; continuum_ctrl.curves), each with
+                              # its keys; B and Λ come from the curve (given ones must match):
+    # "arc":        radius, angle (rad), start_angle = 0, ratio = 1   (Λ = α² D)
+    # "sinusoid":   amplitude = [A1, A2], frequency, phase = [0, 0]   (Λ = ω² D)
+    # "modulated":  amplitude, growth, frequency, phase               (B = −2σD, Λ = (σ²+ω²)D)
+    # "hyperbolic": rate, cosh_part = [a1, a2], sinh_part = [b1, b2]  (Λ = −κ² D)
 
     [disturbance]
     kind = "paper"            # "paper" | "none" | "constant" | "step" | "sine"
@@ -103,7 +111,20 @@ _GENERAL_DEFAULTS: dict[str, dict[str, Any]] = {
     "disturbance": {"location": "leader"},
 }
 """Keys of the general parabolic class (issue 6) and their defaults (the paper's case)."""
-_GENERAL_OPTIONAL = {"anchor": {"robin"}, "leader": {"robin"}, "disturbance": {"profile"}}
+_CURVE_KEYS = {
+    "arc": {"radius", "angle", "start_angle", "ratio"},
+    "sinusoid": {"amplitude", "frequency", "phase"},
+    "modulated": {"amplitude", "growth", "frequency", "phase"},
+    "hyperbolic": {"rate", "cosh_part", "sinh_part"},
+}
+"""Keys of each curved family of ``[formation] family`` (issue 7)."""
+ANCHOR_FIXES = ("none", "move")
+_GENERAL_OPTIONAL = {
+    "anchor": {"robin"},
+    "leader": {"robin"},
+    "disturbance": {"profile"},
+    "formation": {"family"} | set().union(*_CURVE_KEYS.values()),
+}
 """Keys of the general class without a default (they need a non-default companion)."""
 _OUTPUT_KEYS = {"kind", "weight", "name"}
 _INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation": set()}
@@ -209,6 +230,8 @@ class Scenario:
     method: str = "auto"
     scheme: str = "chain"
     name: str = "paper"
+    anchor_fix: str = "none"
+    requested_anchor: FloatArray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.network, FormationNetwork):
@@ -239,6 +262,22 @@ class Scenario:
             raise ParameterError(
                 f"`method` must be 'auto', 'exact' or 'radau', got {self.method!r}"
             )
+        if self.anchor_fix not in ANCHOR_FIXES:
+            raise ParameterError(
+                f"`anchor.fix` must be one of {list(ANCHOR_FIXES)}, got {self.anchor_fix!r}"
+            )
+        if self.anchor_fix == "move":
+            if self.requested_anchor is None:
+                object.__setattr__(self, "requested_anchor", np.array(self.network.anchor))
+            boundary = getattr(self.network, "anchor_boundary", None)
+            if boundary is not None and boundary.kind != "dirichlet":
+                raise ParameterError(
+                    "`anchor.fix` = 'move' moves a fixed (Dirichlet) anchor to x̄(0); "
+                    "`anchor.boundary` is not 'dirichlet'"
+                )
+            object.__setattr__(self, "network", self.network.with_anchor_at_formation())
+        elif self.requested_anchor is not None:
+            raise ParameterError("`requested_anchor` is only used with `anchor_fix` = 'move'")
 
     # -- construction ---------------------------------------------------------------
     @classmethod
@@ -252,6 +291,7 @@ class Scenario:
             name = data["name"]
             data = {k: v for k, v in data.items() if k != "name"}
         _check_keys(data, {*_SCHEMA, "outputs"}, "")
+        data, anchor_fix = _split_plain_options(data)
         tables: dict[str, dict[str, Any]] = {}
         general: dict[str, dict[str, Any]] = {}
         for section, defaults in _SCHEMA.items():
@@ -267,8 +307,10 @@ class Scenario:
         try:
             spectral = tables["network"]["scheme"] == "spectral"
             if outputs is not None or any(general.values()) or spectral:
-                return cls._general_from_tables(tables, general, outputs, data, name)
-            return cls._from_tables(tables, name)
+                sc = cls._general_from_tables(tables, general, outputs, data, name)
+            else:
+                sc = cls._from_tables(tables, name)
+            return sc if anchor_fix == "none" else sc.with_changes(anchor_fix=anchor_fix)
         except ScenarioError:
             raise
         except ParameterError as exc:
@@ -341,14 +383,20 @@ class Scenario:
         specs = _output_specs(outputs)
         base = cls._from_tables(t, name)
         net = base.network
+        curve = _curve_spec(general.get("formation", {}), data, net.diffusion)
+        given = general.get("network", {})
         try:
             wide = ParabolicNetwork(
                 net.diffusion,
                 net.gain,
-                net.formation,
+                net.formation if curve is None else curve,
                 anchor=net.anchor,
-                advection=_named("network.advection", g["network"]["advection"]),
-                reaction=_named("network.reaction", g["network"]["reaction"]),
+                advection=_named("network.advection", given["advection"])
+                if "advection" in given
+                else None,
+                reaction=_named("network.reaction", given["reaction"])
+                if "reaction" in given
+                else None,
                 anchor_boundary=_boundary_spec("anchor", g["anchor"]),
                 leader_boundary=_boundary_spec("leader", g["leader"]),
                 disturbance_location=_string("disturbance.location", g["disturbance"]["location"]),
@@ -515,6 +563,11 @@ class Scenario:
                 del out["leader"]["K"]
             out["disturbance"].update(net.disturbance_spec())
             out["outputs"] = [o.to_dict() for o in net.outputs]
+            if net.curve is not None:
+                out["formation"] = {"family": net.curve.family, **dict(net.curve.parameters)}
+        if self.anchor_fix != "none":
+            out["anchor"]["position"] = np.asarray(self.requested_anchor).tolist()
+            out["anchor"]["fix"] = self.anchor_fix
         return out
 
     def _paper_dict(self) -> dict[str, Any]:
@@ -549,6 +602,68 @@ def _with_scheme(network: FormationNetwork, scheme: str) -> FormationNetwork:
             network.diffusion, network.gain, network.formation, anchor=network.anchor
         )
     return network.replace(scheme=scheme)
+
+
+def _split_plain_options(data: Mapping[str, Any]) -> tuple[Mapping[str, Any], str]:
+    """Take ``anchor.fix`` (valid for every scenario) and a ``formation.family = "line"``
+    (the paper's default) out of the tables."""
+    anchor = data.get("anchor")
+    fix = "none"
+    if isinstance(anchor, Mapping) and "fix" in anchor:
+        fix = _string("anchor.fix", anchor["fix"])
+        if fix not in ANCHOR_FIXES:
+            raise ScenarioError(f"`anchor.fix` must be one of {list(ANCHOR_FIXES)}, got {fix!r}")
+        data = {**data, "anchor": {k: v for k, v in anchor.items() if k != "fix"}}
+    form = data.get("formation")
+    if isinstance(form, Mapping) and form.get("family") == "line":
+        data = {**data, "formation": {k: v for k, v in form.items() if k != "family"}}
+    return data, fix
+
+
+def _curve_spec(table: Mapping[str, Any], data: Mapping[str, Any], diffusion: Any) -> Any:
+    """``[formation] family = …`` with its keys → a CurvedFormation (None without family)."""
+    from .curves import FAMILIES
+
+    if not table:
+        return None
+    if "family" not in table:
+        raise ScenarioError(
+            f"`formation` keys {sorted(table)} need `formation.family` (one of "
+            f"{sorted(FAMILIES)})"
+        )
+    family = _string("formation.family", table["family"])
+    if family not in _CURVE_KEYS:
+        raise ScenarioError(
+            f"`formation.family` must be one of {sorted(FAMILIES)}, got {family!r}"
+            f"{_suggest(family, sorted(FAMILIES))}"
+        )
+    if "coefficients" in (data.get("formation") or {}):
+        raise ScenarioError(
+            f"`formation.coefficients` is for straight lines; `formation.family` = {family!r} "
+            f"takes {sorted(_CURVE_KEYS[family])}"
+        )
+    params = {k: v for k, v in table.items() if k != "family"}
+    wrong = sorted(set(params) - _CURVE_KEYS[family])
+    if wrong:
+        raise ScenarioError(
+            f"`formation.{wrong[0]}` is not a key of `formation.family` = {family!r}; "
+            f"valid keys: {sorted(_CURVE_KEYS[family])}"
+        )
+    for key, value in params.items():
+        _named(f"formation.{key}", value)
+    try:
+        build: Any = FAMILIES[family]
+        return build(**params, diffusion=diffusion)
+    except TypeError as exc:
+        raise ScenarioError(
+            f"`formation.family` = {family!r} needs the keys {sorted(_CURVE_KEYS[family])} "
+            f"(optional ones have defaults): {exc}"
+        ) from exc
+    except ParameterError as exc:
+        msg = str(exc)
+        for key in _CURVE_KEYS[family]:
+            msg = msg.replace(f"`{key}`", f"`formation.{key}`")
+        raise ScenarioError(msg) from exc
 
 
 def _string(key: str, value: Any) -> str:

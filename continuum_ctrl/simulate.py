@@ -5,9 +5,13 @@ The chain is integrated in the error coordinates :math:`y = x - \bar x` of (10)�
 .. math::
 
     \dot y = (A - B K C_{\mathrm{leader}})\,y + B\,w(t)
-              + E\,(p_{\mathrm{anchor}} - \bar x(0)),
+              + E\,(p_{\mathrm{anchor}} - \bar x(0)) + r,
 
-and positions are returned as :math:`x_i = \bar x(\theta_i) + y_i`. Two methods
+where r = 0 for straight lines and, for a curved formation (issue 7), the chain's residual
+:math:`r = A\bar x_h + E\bar x(0) + B\bar x'(1)` on the curve
+(:meth:`~continuum_ctrl.parabolic.ParabolicNetwork.chain_residual`): finite differences are
+exact only on lines, so the chain settles O(h²) away from the curve, and that true error
+is what is reported. Positions are returned as :math:`x_i = \bar x(\theta_i) + y_i`. Two methods
 (``method=``, a name or an integrator class, as in ``scipy.integrate.solve_ivp``):
 
 ``"exact"``
@@ -168,6 +172,18 @@ def _check_equilibrium(network: FormationNetwork) -> None:
     if residual is None:
         return
     r = float(residual())
+    curve = getattr(network, "curve", None)
+    if curve is not None:
+        kind = getattr(network, "anchor_boundary", None)
+        if r > 1e-12 * max(1.0, curve.size()):
+            raise ParameterError(
+                f"the {curve.family!r} formation (`formation.family`) is not an equilibrium "
+                f"with `anchor.boundary` = {getattr(kind, 'kind', '?')!r} "
+                f"(residual "
+                f"{r:.3g}: a free/Robin anchor needs x̄'(0) = R0 x̄(0)); use a Dirichlet "
+                "anchor at x̄(0)"
+            )
+        return
     scale = max(1.0, float(np.abs(network.formation.coefficients).max()))
     if r > 1e-12 * scale:
         raise ParameterError(
@@ -284,6 +300,10 @@ def simulate(
     y0 = ops.join(x0_arr - target)
     a_cl = ops.closed_loop_A(network.gain)
     anchor_forcing = ops.E @ network.anchor_offset
+    residual = getattr(network, "chain_residual", None)
+    curve_forcing = None if residual is None else residual(chain)
+    if curve_forcing is not None:  # a curve is not an exact equilibrium of the chain
+        anchor_forcing = anchor_forcing + curve_forcing
     g = np.column_stack([ops.B_w, anchor_forcing])
     leader_is_state = ops.nodes[-1] == chain.n_agents  # a Dirichlet leader sits at x̄(1)
     # reported agents: the moving ones, plus a Dirichlet leader placed at x̄(1)

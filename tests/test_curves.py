@@ -123,3 +123,44 @@ def test_bad_curve_parameters_are_refused(
 ) -> None:
     with refused(ParameterError, *fragments):
         call()
+
+
+def test_l2_distance_is_the_quadrature_of_the_difference() -> None:
+    """Van Loan's Gramian against scipy.integrate.quad of |x̄ − x̃|² (independent)."""
+    import scipy.integrate as si
+
+    f = modulated((0.5, 0.3), 0.4, 2.0, phase=(0.3, 1.0), diffusion=D_FULL)
+    g = f.with_start([0.1, -0.2], [0.3, 0.05])
+
+    def gap(t: float) -> float:
+        return float(np.sum((f.position([t]) - g.position([t])) ** 2))
+
+    quad = si.quad(gap, 0.0, 1.0, epsabs=1e-14, epsrel=1e-12)[0]
+    assert f.l2_distance(g) == pytest.approx(np.sqrt(quad), rel=1e-9)
+    assert f.l2_distance(f) == 0.0
+    with refused(ParameterError, "`other`"):
+        f.l2_distance(arc(1.0, 1.0))
+
+
+def test_settled_curve_meets_the_anchor_and_the_leader_law() -> None:
+    """The settled curve solves the same ODE with x(0) = p and the leader's Robin condition
+    x'(1) = −K x(1) + K x̄(1) + x̄'(1) (checked by evaluation); for a line it is the closed
+    form of FormationNetwork.settled_formation
+    (reference: (I + K) c = (I + K) x̄' + K(x̄(0) − p))."""
+    from continuum_ctrl import FormationNetwork
+
+    k = np.array([[3.0, 0.5], [0.2, 6.0]])
+    f = arc(1.0, 2.0, diffusion=(0.1, 0.1))
+    p = np.array([0.0, 0.0])
+    s = f.settled(p, k)
+    np.testing.assert_allclose(s.offset, p)
+    np.testing.assert_allclose(
+        s.leader_slope, -k @ s.at_leader + k @ f.at_leader + f.leader_slope, atol=1e-12
+    )
+    coeffs = [[0.5, 1.0], [-0.3, 0.5]]
+    lin = line(coeffs, diffusion=(0.1, 0.1)).settled(p, k)
+    ref = FormationNetwork((0.1, 0.1), k, coeffs, anchor=p)
+    np.testing.assert_allclose(lin.start_slope, ref.settled_formation().slope, atol=1e-12)
+    assert line(coeffs, diffusion=(0.1, 0.1)).l2_distance(lin) == pytest.approx(
+        ref.settled_error(), rel=1e-10
+    )
