@@ -23,6 +23,7 @@ With the defaults it is the paper's case (:attr:`ParabolicNetwork.is_paper_case`
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -33,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import as_matrix2, frozen_array
 from .curves import CurvedFormation
 from .discretize import Chain, Operators, ParabolicChainOperators
-from .errors import ParameterError
+from .errors import FormationWarning, ParameterError
 from .formation import LinearFormation
 from .model import FormationNetwork
 from .terms import DISTURBANCE_LOCATIONS, LEADER_BOUNDARIES, Boundary, OutputSpec, Profile
@@ -182,6 +183,25 @@ class ParabolicNetwork(FormationNetwork):
         if self.curve is None:
             return super().settled_error()
         return self.settled_formation().l2_distance(self.curve)
+
+    def check_anchor(self) -> None:
+        """Warn (FormationWarning) when the anchor is off x̄(0), naming what is reached."""
+        if self.curve is None:
+            super().check_anchor()
+            return
+        if not self.anchor_mismatch:
+            return
+        try:
+            err = f"it settles on a curve {self.settled_error():.4g} away from x̄ (L2)"
+        except ParameterError as exc:
+            err = f"the settled curve is not available ({exc})"
+        warnings.warn(
+            f"the anchor sits at {self.anchor.tolist()} but the {self.curve.family!r} formation "
+            f"puts agent θ=0 at x̄(0) = {self.curve.offset.tolist()}; {err} (`anchor.fix` = "
+            "'move' puts the anchor at x̄(0))",
+            FormationWarning,
+            stacklevel=3,
+        )
 
     def _require_paper_ends(self, what: str) -> None:
         if self.anchor_boundary.kind != "dirichlet" or self.leader_boundary.kind != "neumann":

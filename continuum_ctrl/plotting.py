@@ -40,6 +40,7 @@ __all__ = [
     "plot_bode",
     "plot_convergence",
     "plot_errors",
+    "plot_formation",
     "plot_paths",
     "plot_spatiotemporal",
 ]
@@ -231,7 +232,8 @@ def plot_paths(result: SimulationResult, ax: Axes | None = None) -> Axes:
     ax.plot(target[:, 0], target[:, 1], "--", color="k", linewidth=1.5, label="target x̄(θ)")
     if res.network.anchor_mismatch:
         try:
-            settled = res.network.settled_formation().position(np.linspace(0.0, 1.0, 2))
+            points = 2 if getattr(res.network, "curve", None) is None else 201  # line or curve
+            settled = res.network.settled_formation().position(np.linspace(0.0, 1.0, points))
             ax.plot(
                 settled[:, 0],
                 settled[:, 1],
@@ -256,6 +258,65 @@ def plot_paths(result: SimulationResult, ax: Axes | None = None) -> Axes:
     ax.set_ylabel("x₂")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(f"agent paths, {_gain_label(res)}{drawn}")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def plot_formation(
+    result: SimulationResult, ax: Axes | None = None, *, time_index: int = -1
+) -> Axes:
+    r"""The target curve :math:`\bar x(\theta)` next to the simulated formation (issue 7).
+
+    Draws the target on a fine grid of θ ∈ [0, 1] (exact, not the agents' polyline), the
+    agents' positions at ``time_index`` (default: the final time) joined in θ order from
+    the anchor, their initial positions (faint), and the anchor. The title gives the
+    formation error ‖y‖ at that time.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    ax : matplotlib.axes.Axes, optional
+    time_index : int
+        Which output time to draw (default the last).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    res = _check_result(result)
+    if ax is None:
+        ax = _new_axes()
+    fine = res.network.formation.position(np.linspace(0.0, 1.0, 401))
+    family = getattr(res.network.formation, "family", "line")
+    ax.plot(fine[:, 0], fine[:, 1], "-", color="k", linewidth=2.0, label=f"target x̄(θ) ({family})")
+    start = res.positions[0]
+    ax.plot(start[:, 0], start[:, 1], ".", color="0.6", markersize=5, label="agents at t = 0")
+    now = np.vstack([res.anchor, res.positions[time_index]])
+    t = res.time[time_index]
+    ax.plot(
+        now[:, 0],
+        now[:, 1],
+        "o-",
+        color="tab:orange",
+        markersize=4,
+        linewidth=0.8,
+        label=f"agents at t = {t:g}",
+    )
+    ax.plot(
+        *res.anchor,
+        "*",
+        color="tab:red",
+        markersize=13,
+        markeredgecolor="k",
+        label="anchor θ = 0",
+        zorder=5,
+    )
+    ax.set_xlabel("x₁")
+    ax.set_ylabel("x₂")
+    ax.set_aspect("equal", adjustable="datalim")
+    err = res.formation_error[time_index]
+    ax.set_title(f"target and simulated formation, {_gain_label(res)}\n‖y({t:g})‖ = {err:.3g}")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
@@ -344,6 +405,8 @@ def paper_figures(
         ("paths", lambda: plot_paths(res)),
         ("errors", lambda: plot_errors(res)),
     )
+    if getattr(res.network, "curve", None) is not None:  # a curved formation (issue 7)
+        drawings = (*drawings, ("formation", lambda: plot_formation(res)))
     written: list[Path] = []
     for name, draw in drawings:
         fig: Figure = draw().figure

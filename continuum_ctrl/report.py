@@ -173,7 +173,7 @@ class Report:
                     ["D", fmt(sc["network"]["D"])],
                     ["K", fmt(sc["leader"].get("K"))],
                     *_general_rows(sc),
-                    ["formation [[a1, a2], [a3, a4]]", fmt(sc["formation"]["coefficients"])],
+                    _formation_row(sc["formation"]),
                     ["anchor", fmt(sc["anchor"]["position"])],
                     ["disturbance", _describe_disturbance(sc["disturbance"])],
                     [
@@ -190,6 +190,10 @@ class Report:
                 "discretised by the chain with second-order ghost nodes (issue 6).",
             )
         )
+        if d.get("formation"):
+            out.append(_formation_section(d["formation"]))
+        if d.get("anchor_offset"):
+            out.append(_anchor_section(d["anchor_offset"]))
         pc, tc = d["paper_condition"], d["tight_condition"]
         out.append(
             (
@@ -461,6 +465,59 @@ _CSS = (
 )
 
 
+def _formation_row(form: dict[str, Any]) -> list[str]:
+    """The target: the line's coefficients (the paper) or a curve's family and parameters."""
+    if "family" not in form:
+        return ["formation [[a1, a2], [a3, a4]]", fmt(form["coefficients"])]
+    params = ", ".join(f"{k} = {fmt(v)}" for k, v in form.items() if k != "family")
+    return ["formation", f"{form['family']} ({params})"]
+
+
+def _formation_section(f: dict[str, Any]) -> tuple[str, list[str], list[list[str]], str]:
+    limit = f.get("proportional_limit")
+    rows = [
+        ["family", f["family"]],
+        ["x̄(0) (where the anchor must sit)", fmt(f["start"])],
+        ["x̄'(0)", fmt(f["start_slope"])],
+        ["size (bounding-box diameter)", fmt(f["size"])],
+        ["reaction Λ (from the curve)", fmt(f["reaction"])],
+        ["proportional law's limit dμ₁(k)² per axis", fmt(limit)],
+        ["simulated final formation error ‖y(T)‖", fmt(f["simulated_final_error"])],
+    ]
+    text = (
+        "The curve is an equilibrium of the PDE; on the chain it is not (finite differences "
+        "are exact only on lines), so the simulation adds the chain's residual forcing and "
+        "reports the true distance, which is O(h²). The proportional law holds the curve only "
+        "if each axis' reaction is below dμ₁(k)² (tan μ = −μ/k; μ₁ < π for every k)."
+    )
+    return ("Curved formation (issue 7)", ["quantity", "value"], rows, text)
+
+
+def _anchor_section(a: dict[str, Any]) -> tuple[str, list[str], list[list[str]], str]:
+    rows = []
+    for key, label in (("paper_setting", "anchor as requested"), ("fixed_setting", "fixed")):
+        s = a[key]
+        rows.append(
+            [
+                label,
+                fmt(s["anchor"]),
+                fmt(s["settled_error"]),
+                fmt(s["simulated_final_error"]),
+            ]
+        )
+    text = (
+        f"The formation puts agent θ = 0 at x̄(0) = {fmt(a['formation_start'])}; the requested "
+        f"anchor is {fmt(a['requested_anchor'])} (fix = {a['fix']}: 'move' puts the anchor at "
+        "x̄(0)). " + a["note"] + "."
+    )
+    return (
+        "Anchor offset (issue 7, item 3)",
+        ["setting", "anchor", "settled error (closed form)", "simulated ‖y(T)‖"],
+        rows,
+        text,
+    )
+
+
 def _general_rows(sc: dict[str, Any]) -> list[list[str]]:
     """Model rows of the general class (only for scenarios that use it)."""
     if "outputs" not in sc:
@@ -530,6 +587,7 @@ def build_report(
         plot_bode,
         plot_convergence,
         plot_errors,
+        plot_formation,
         plot_paths,
         plot_spatiotemporal,
     )
@@ -557,6 +615,10 @@ def build_report(
             proj = "3d" if "x" in name.split("_")[1][:2] else None
             draw(fig.add_subplot(projection=proj))
             report.figures[name] = _png(fig)
+        if getattr(scenario.network, "curve", None) is not None:
+            fig = Figure(figsize=(6.4, 4.8), layout="constrained")
+            plot_formation(sim, ax=fig.add_subplot())
+            report.figures["simulation_formation.png"] = _png(fig)
     report.figures["bode.png"] = _png(plot_bode(scenario.network, scenario.n_agents))
     if conv:
         fig = Figure(figsize=(6.4, 4.8), layout="constrained")

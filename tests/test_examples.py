@@ -119,3 +119,36 @@ def test_certify_example_scenarios(
         exit_status
     )
     assert phrase in json.loads(target.read_text())["verdict"]
+
+
+def test_curved_formation_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``examples/curved_formation.py`` reaches the arc within 1e-3 of its size at N = 20,
+    and the error falls like h² (reference: the scheme's order, e_N/e_2N ≈ 4)."""
+    import re
+
+    module = _load_script("curved_formation.py")
+    assert module.main(["--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert (tmp_path / "formation.png").stat().st_size > 10_000
+    rel = [float(x) for x in re.findall(r"= ([0-9.e+-]+) of the size", out)]
+    assert len(rel) == 3 and rel[1] < 1e-3
+    np.testing.assert_allclose(np.log2(np.array(rel[:-1]) / np.array(rel[1:])), 2.0, atol=0.1)
+
+
+def test_arc_and_anchor_offset_scenarios_certify(tmp_path: Path) -> None:
+    """``arc.toml`` is certified stable and its arc reached (claim holds); ``anchor_offset.toml``
+    reports the paper setting's error (closed form > 0) and the fixed setting's (0)."""
+    from continuum_ctrl import cli
+
+    target = tmp_path / "arc.json"
+    assert cli.main(["certify", str(EXAMPLES / "arc.toml"), "--json", str(target), "--quiet"]) == 0
+    data = json.loads(target.read_text())
+    assert data["stability_certificate"]["status"] == "verified"
+    assert data["formation"]["simulated_final_error"] < 1e-3 * data["formation"]["size"]
+    assert all(c["holds"] for c in data["theorems"])
+    target = tmp_path / "anchor.json"
+    args = ["certify", str(EXAMPLES / "anchor_offset.toml"), "--json", str(target), "--quiet"]
+    assert cli.main(args) == 0
+    study = json.loads(target.read_text())["anchor_offset"]
+    assert study["paper_setting"]["settled_error"] > 0.3
+    assert study["fixed_setting"]["settled_error"] == 0.0

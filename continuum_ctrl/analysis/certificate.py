@@ -16,6 +16,7 @@ import numpy as np
 
 from ..discretize import ChainOperators
 from ..errors import ParameterError
+from .anchor import anchor_offset_study
 from .gains import CHANNELS, GainResult, frequency_response, hinf_norm
 from .lmi import (
     LMICertificate,
@@ -93,6 +94,7 @@ class Certificate:
     theorems: list[Claim]
     verdict: str
     simulation: SimulationResult | None = field(default=None, repr=False)
+    anchor_offset: dict[str, Any] | None = None
 
     @property
     def certified_stable(self) -> bool:
@@ -135,6 +137,19 @@ class Certificate:
             )
             paper_cond = {**paper_cond, "holds": None, "note": why}
             tight_cond = {**tight_cond, "holds": None, "note": why}
+        extra: dict[str, Any] = {}
+        if self.anchor_offset is not None:  # issue 7, item 3 (absent in the paper's case)
+            extra["anchor_offset"] = self.anchor_offset
+        curve = getattr(net, "curve", None)
+        if curve is not None:
+            extra["formation"] = {
+                **curve.to_dict(),
+                "size": curve.size(),
+                "proportional_limit": _optional_list(curve.proportional_limit(net.gain)),
+                "simulated_final_error": None
+                if self.simulation is None
+                else float(self.simulation.formation_error[-1]),
+            }
         return _json_ready(
             {
                 "continuum_ctrl_certificate": 1,
@@ -160,6 +175,7 @@ class Certificate:
                 "lmi": [c.to_dict() for c in self.lmis],
                 "paper_bounds": self.paper_bounds,
                 "theorems": [c.to_dict() for c in self.theorems],
+                **extra,
             }
         )
 
@@ -305,11 +321,43 @@ def certify(
         theorems = _claims(scenario, spectrum, pc, tc, sim, n)
     else:  # the paper's bounds and theorems are about the paper's system only
         pbounds = _general_bounds(gains, bounds)
-        sim = None
+        curve = getattr(net, "curve", None)
+        sim = scenario.simulate() if simulate and curve is not None else None
         theorems = [_decay_claim(spectrum)]
+        if sim is not None:
+            theorems.append(_curve_claim(curve, sim))
+    anchor = anchor_offset_study(scenario, simulate=simulate)
     verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
     return Certificate(
-        scenario, spectrum, pc, tc, stability, gains, bounds, lmis, pbounds, theorems, verdict, sim
+        scenario,
+        spectrum,
+        pc,
+        tc,
+        stability,
+        gains,
+        bounds,
+        lmis,
+        pbounds,
+        theorems,
+        verdict,
+        sim,
+        anchor,
+    )
+
+
+def _optional_list(x: Any) -> Any:
+    return None if x is None else np.asarray(x).tolist()
+
+
+def _curve_claim(curve: Any, sim: SimulationResult) -> Claim:
+    """The curved formation is reached: final L2 error against 1e-3 of the curve's size."""
+    final, size = float(sim.formation_error[-1]), curve.size()
+    return Claim(
+        f"the {curve.family} formation is reached: ‖y(T)‖ < 1e-3 × its size",
+        bool(final < 1e-3 * size),
+        f"simulated ‖y({sim.time[-1]:g})‖ = {final:.4g} on the chain of N = {sim.n_agents} "
+        f"agents, {final / size:.3g} of the curve's size {size:.4g} (the chain settles O(h²) "
+        "from the curve: finite differences are exact only on lines)",
     )
 
 
