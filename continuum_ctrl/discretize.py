@@ -442,6 +442,16 @@ class ParabolicChainOperators:
         return np.asarray(col, dtype=float)
 
     @cached_property
+    def B_anchor(self) -> FloatArray:
+        r"""Flux input of a free/Robin anchor (2m × 2): :math:`y_\theta(0) = R_0 y(0) + u_0`
+        enters row 0 through :math:`(-\tfrac2h D + B) u_0` (the ghost node
+        :math:`y_{-1} = y_1 - 2h\,y_\theta(0)`); zero for a Dirichlet anchor."""
+        if self.anchor.dirichlet:
+            return np.zeros((self.n_states, 2))
+        col = -(2.0 / self.chain.h) * self.diffusion + self.advection
+        return np.asarray(np.kron(col, self._unit(0)[:, None]), dtype=float)
+
+    @cached_property
     def C_leader(self) -> sp.csr_matrix:
         """Picks the leader's error y_N (2 × 2m); refused for a Dirichlet leader."""
         if self.leader.dirichlet:

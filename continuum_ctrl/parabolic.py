@@ -76,6 +76,12 @@ class ParabolicNetwork(FormationNetwork):
     scheme : {"chain", "spectral"}
         The discretisation :meth:`operators` builds: the N-agent chain, or
         Legendre–Gauss–Lobatto collocation of degree N (:mod:`continuum_ctrl.spectral`).
+    anchor_leader : bool
+        θ = 0 is a second leader (issue 7, item 3; chain scheme, free/Robin anchor): its
+        agent applies the flux :math:`x_\theta(0) = R_0 (x(0) - \bar x(0)) + \bar x'(0)`,
+        which in error coordinates is the Robin anchor :math:`y_\theta(0) = R_0 y(0)`
+        (``anchor_boundary``), so any formation is an equilibrium, wherever x̄(0) is.
+        Default False: a free/Robin anchor is uncontrolled and x̄ must meet its condition.
     """
 
     advection: FloatArray
@@ -87,6 +93,7 @@ class ParabolicNetwork(FormationNetwork):
     output_specs: tuple[OutputSpec, ...]
     scheme: str
     curve: CurvedFormation | None
+    anchor_leader: bool
 
     def __init__(
         self,
@@ -103,6 +110,7 @@ class ParabolicNetwork(FormationNetwork):
         disturbance_profile: Profile | Any = None,
         outputs: Sequence[OutputSpec | str] | None = None,
         scheme: str = "chain",
+        anchor_leader: bool = False,
     ) -> None:
         curve = formation if isinstance(formation, CurvedFormation) else None
         line = None if isinstance(formation, CurvedFormation) else formation
@@ -142,6 +150,13 @@ class ParabolicNetwork(FormationNetwork):
             name="disturbance.profile",
         )
         specs = _outputs(outputs, leader_b)
+        if anchor_leader and (anchor_b.dirichlet or scheme != "chain"):
+            raise ParameterError(
+                "a second leader at θ = 0 (`anchor.fix` = 'lead') applies a flux: it needs "
+                f"`anchor.boundary` = 'neumann' or 'robin' (robin = its gain K0) and the chain "
+                f"scheme, got `anchor.boundary` = {anchor_b.kind!r}, `network.scheme` = "
+                f"{scheme!r}"
+            )
         object.__setattr__(
             self, "advection", frozen_array(as_matrix2("network.advection", advection))
         )
@@ -155,6 +170,7 @@ class ParabolicNetwork(FormationNetwork):
         object.__setattr__(self, "output_specs", specs)
         object.__setattr__(self, "scheme", scheme)
         object.__setattr__(self, "curve", curve)
+        object.__setattr__(self, "anchor_leader", bool(anchor_leader))
 
     # -- the target formation (straight segment or curve) ---------------------------------
     @property
@@ -164,6 +180,8 @@ class ParabolicNetwork(FormationNetwork):
 
     @property
     def anchor_mismatch(self) -> bool:
+        if self.anchor_leader:  # the second leader steers the anchor agent to x̄(0)
+            return False
         if self.curve is None:
             return super().anchor_mismatch
         scale = max(1.0, self.curve.size())
@@ -242,15 +260,21 @@ class ParabolicNetwork(FormationNetwork):
         a flux end, which still gives an O(h²) steady error), so the chain settles O(h²)
         from the curve and the simulation reports that true error. On a straight line r
         is 0 in exact arithmetic; lines skip it, which keeps the paper's numbers
-        bit-identical.
+        bit-identical. A second leader at θ = 0 (``anchor_leader``) adds its feed-forward
+        :math:`B_0 (\bar x'(0) - R_0 \bar x(0))` through the anchor's flux column B_0.
         """
-        if self.curve is None:
+        if self.curve is None and not self.anchor_leader:
             return None
         ops = self.operators(n_agents)
-        xbar = ops.join(self.curve.position(ops.theta))
+        f = self.formation
+        xbar = ops.join(f.position(ops.theta))
         r = ops.A @ xbar + ops.B @ self.leader_feedforward()
         if self.anchor_boundary.dirichlet:
-            r = r + ops.E @ self.curve.offset
+            r = r + ops.E @ f.offset
+        if self.anchor_leader:  # the second leader's feed-forward x̄'(0) − R0 x̄(0)
+            assert isinstance(ops, ParabolicChainOperators)
+            slope0 = f.start_slope if isinstance(f, CurvedFormation) else f.slope
+            r = r + ops.B_anchor @ (slope0 - self.anchor_boundary.robin @ f.offset)
         return np.asarray(r, dtype=float)
 
     @property
@@ -294,6 +318,7 @@ class ParabolicNetwork(FormationNetwork):
             else None,
             "outputs": self.output_specs,
             "scheme": self.scheme,
+            "anchor_leader": self.anchor_leader,
         }
         unknown = sorted(set(changes) - set(kwargs))
         if unknown:
@@ -351,13 +376,13 @@ class ParabolicNetwork(FormationNetwork):
         is carried as an affine term.)
         """
         if self.curve is not None:
-            if self.anchor_boundary.dirichlet:
+            if self.anchor_boundary.dirichlet or self.anchor_leader:
                 return 0.0
             gap = self.curve.start_slope - self.anchor_boundary.robin @ self.curve.offset
             return float(np.abs(gap).max())
         a, c = self.leader.formation.offset, self.leader.formation.slope
         res = [self.advection @ c + self.reaction @ a, self.reaction @ c]
-        if not self.anchor_boundary.dirichlet:
+        if not self.anchor_boundary.dirichlet and not self.anchor_leader:
             res.append(c - self.anchor_boundary.robin @ a)
         return float(max(np.abs(r).max() for r in res))
 
@@ -373,6 +398,8 @@ class ParabolicNetwork(FormationNetwork):
                 "outputs": [o.to_dict() for o in self.output_specs],
             }
         )
+        if self.anchor_leader:
+            out["anchor_leader"] = True
         return out
 
     def disturbance_spec(self) -> dict[str, Any]:

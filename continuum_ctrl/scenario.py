@@ -20,7 +20,9 @@ misspelt keys are refused with the closest valid key.
     [anchor]
     position = [0.0, 0.0]
     boundary = "dirichlet"    # "dirichlet" (fixed) | "neumann" (free) | "robin" (+ robin = R0)
-    fix = "none"              # "none" | "move": put the anchor at x̄(0) (issue 7, item 3);
+    fix = "none"              # "none" | "move": put the anchor at x̄(0) (issue 7, item 3)
+                              # | "lead": θ = 0 is a second leader (boundary = "robin" with
+                              # robin = K0, or "neumann"): x_θ(0) = K0 (x(0) − x̄(0)) + x̄'(0);
                               # the report shows the error the requested position leaves
 
     [leader]
@@ -118,7 +120,7 @@ _CURVE_KEYS = {
     "hyperbolic": {"rate", "cosh_part", "sinh_part"},
 }
 """Keys of each curved family of ``[formation] family`` (issue 7)."""
-ANCHOR_FIXES = ("none", "move")
+ANCHOR_FIXES = ("none", "move", "lead")
 _GENERAL_OPTIONAL = {
     "anchor": {"robin"},
     "leader": {"robin"},
@@ -276,8 +278,20 @@ class Scenario:
                     "`anchor.boundary` is not 'dirichlet'"
                 )
             object.__setattr__(self, "network", self.network.with_anchor_at_formation())
+        elif self.anchor_fix == "lead":
+            if self.requested_anchor is None:
+                object.__setattr__(self, "requested_anchor", np.array(self.network.anchor))
+            replace_net = getattr(self.network, "replace", None)
+            if replace_net is None:
+                raise ParameterError(
+                    "`anchor.fix` = 'lead' makes θ = 0 a second leader applying a flux: set "
+                    "`anchor.boundary` = 'robin' (robin = its gain K0) or 'neumann'"
+                )
+            object.__setattr__(self, "network", replace_net(anchor_leader=True))
         elif self.requested_anchor is not None:
-            raise ParameterError("`requested_anchor` is only used with `anchor_fix` = 'move'")
+            raise ParameterError(
+                "`requested_anchor` is only used with `anchor_fix` = 'move' or 'lead'"
+            )
 
     # -- construction ---------------------------------------------------------------
     @classmethod

@@ -71,7 +71,53 @@ def test_round_trip_and_the_papers_case_has_no_study() -> None:
 
 
 def test_bad_fixes_are_refused() -> None:
-    with refused(ScenarioError, "`anchor.fix`", "'move'"):
-        _scenario(fix="lead")
+    with refused(ScenarioError, "`anchor.fix`", "'move'", "'lead'"):
+        _scenario(fix="pin")
     with refused(ScenarioError, "`anchor.fix`", "dirichlet"):
         _scenario(fix="move", boundary="neumann")
+
+
+def _lead(n: int, formation: dict, **extra: object) -> Scenario:
+    return Scenario.from_dict(
+        {
+            "network": {"n_agents": n, "D": [1.0, 1.0]},
+            "anchor": {"position": [0.0, 0.0], "fix": "lead", "boundary": "robin"}
+            | {"robin": [8.0, 8.0]},
+            "leader": {"K": [8.0, 8.0]},
+            "formation": formation,
+            "disturbance": {"kind": "none"},
+            "simulation": {"t_final": 20.0, "samples": 5},
+            **extra,
+        }
+    )
+
+
+def test_second_leader_holds_an_offset_line_exactly() -> None:
+    """θ = 0 as a second leader, x_θ(0) = K0 (x(0) − x̄(0)) + x̄'(0): x̄ is an equilibrium
+    wherever x̄(0) is, and the chain is exact on lines, so the error decays to rounding
+    (reference: the decay rate 6.39 of the Robin–Robin chain, e^{−6.39·20} ≈ 1e-56; a wrong
+    feed-forward column would leave an O(1) offset)."""
+    sc = _lead(10, {"coefficients": COEFFS})
+    assert sc.certify(simulate=False).stability.status == "verified"
+    res = sc.simulate()
+    assert res.formation_error[0] > 1.0 and res.formation_error[-1] < 1e-12
+    np.testing.assert_allclose(res.positions[-1, 0], [0.5, 0.2], atol=1e-12)  # agent θ = 0
+    assert Scenario.from_dict(sc.to_dict()) == sc
+    study = anchor_offset_study(sc, simulate=False)
+    assert study is not None and study["fixed_setting"]["anchor"] == "second leader"
+    assert study["paper_setting"]["settled_error"] > 0.3
+
+
+def test_second_leader_on_an_arc_converges_at_second_order() -> None:
+    """On a curve the chain settles O(h²) from x̄ (reference: observed order
+    log₂(e_N/e_2N) within 0.1 of 2 for N = 10, 20, 40)."""
+    errs = [
+        _lead(n, {"family": "arc", "radius": 1.0, "angle": 1.5}).simulate().formation_error[-1]
+        for n in (10, 20, 40)
+    ]
+    np.testing.assert_allclose(np.log2(np.array(errs[:-1]) / np.array(errs[1:])), 2.0, atol=0.1)
+
+
+def test_second_leader_needs_a_flux_anchor() -> None:
+    with refused(ScenarioError, "`anchor.fix` = 'lead'", "`anchor.boundary`"):
+        _scenario(fix="lead")

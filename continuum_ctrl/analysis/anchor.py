@@ -10,12 +10,14 @@ form). The fix implemented here moves the anchor to :math:`\bar x(0)` (scenario 
 ``[anchor] fix = "move"``); :func:`anchor_offset_study` reports both settings side by side,
 each with the closed-form settled error and the simulated final formation error.
 
-Not implemented: making θ = 0 a second *controlled* leader (a Neumann/Robin anchor running
-:math:`u_0 = -K_0 (x(0) - \bar x(0))` plus a feed-forward). The operators already take a
-Robin anchor :math:`y_\theta(0) = R_0 y(0)`, which is that law in error coordinates with
-:math:`R_0 = K_0`, but its feed-forward (:math:`\bar x'(0) - K_0 \bar x(0)` in the
-positions' boundary condition) has no input column in the chain, so the positions' law is
-not simulated; only its error dynamics can be certified (``anchor.boundary = "robin"``).
+The second fix, ``[anchor] fix = "lead"``, makes θ = 0 a second leader: the anchor agent
+applies the flux :math:`x_\theta(0) = K_0 (x(0) - \bar x(0)) + \bar x'(0)` (``anchor.boundary
+= "robin"`` with ``robin = K0``, or ``"neumann"`` for K0 = 0). In error coordinates that is the
+Robin anchor :math:`y_\theta(0) = K_0 y(0)` of issue 6 (certified unchanged); the
+feed-forward enters the chain through the anchor's flux column
+(:attr:`~continuum_ctrl.discretize.ParabolicChainOperators.B_anchor`), so x̄ is an
+equilibrium wherever x̄(0) is. The paper setting it is compared with is the fixed anchor at
+the requested position.
 """
 
 from __future__ import annotations
@@ -64,19 +66,27 @@ def anchor_offset_study(scenario: Scenario, *, simulate: bool = True) -> dict[st
         return None
     requested = net.anchor if scenario.requested_anchor is None else scenario.requested_anchor
     start = np.asarray(net.formation.offset, dtype=float)
-    settings = {
-        "paper_setting": with_anchor(net, requested),
-        "fixed_setting": with_anchor(net, start),
-    }
+    if fix == "lead":  # the paper's setting: a fixed (Dirichlet) anchor where requested
+        paper = net.replace(  # type: ignore[attr-defined]
+            anchor_boundary="dirichlet", anchor_leader=False, anchor=requested
+        )
+        settings = {"paper_setting": paper, "fixed_setting": net}
+    else:
+        settings = {
+            "paper_setting": with_anchor(net, requested),
+            "fixed_setting": with_anchor(net, start),
+        }
     out: dict[str, Any] = {
         "fix": fix,
         "requested_anchor": np.asarray(requested).tolist(),
         "formation_start": start.tolist(),
     }
     for name, network in settings.items():
+        lead = bool(getattr(network, "anchor_leader", False))
         entry: dict[str, Any] = {
-            "anchor": np.asarray(network.anchor).tolist(),
-            "settled_error": _settled(network),
+            "anchor": "second leader" if lead else np.asarray(network.anchor).tolist(),
+            # with the second leader's feed-forward x̄ itself is the equilibrium
+            "settled_error": 0.0 if lead else _settled(network),
             "simulated_final_error": None,
         }
         if simulate:
