@@ -184,6 +184,8 @@ class ParabolicNetwork(FormationNetwork):
             return False
         if self.curve is None:
             return super().anchor_mismatch
+        if not self.anchor_boundary.dirichlet:  # a free/Robin anchor has no position
+            return False
         scale = max(1.0, self.curve.size())
         return bool(np.abs(self.anchor_offset).max() > 1e-12 * scale)
 

@@ -17,6 +17,8 @@ The simulation is integrated in y = x − x̄_h with the forcing r = A x̄_h + E
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
@@ -206,3 +208,41 @@ def test_curve_scenario_round_trips_and_refuses_a_mismatched_reaction() -> None:
         Scenario.from_dict({**data, "network": {"D": [D, D], "reaction": [0.0, 0.0]}})
     line_sc = Scenario.from_dict({"formation": {"family": "line"}})
     assert line_sc.to_dict() == Scenario().to_dict() | {"name": "scenario"}
+
+
+def test_spectral_scheme_reaches_the_arc_to_rounding() -> None:
+    """With Legendre–Gauss–Lobatto collocation the residual r is spectrally small, so the
+    settled error falls faster than any power of 1/N (reference: spectral convergence of
+    collocation on an analytic solution; at N = 12 below 1e-12, each step N → N + 2 gaining
+    at least two digits)."""
+    errs = []
+    for n in (6, 8, 10, 12):
+        sc = Scenario.from_dict(
+            {
+                "network": {"n_agents": n, "D": [1.0, 1.0], "scheme": "spectral"},
+                "anchor": {"fix": "move"},
+                "leader": {"K": [K, K]},
+                "formation": {"family": "arc", "radius": 1.0, "angle": 2.0},
+                "disturbance": {"kind": "none"},
+                "simulation": {"t_final": 20.0, "samples": 3},
+            }
+        )
+        errs.append(sc.simulate().formation_error[-1])
+    assert errs[-1] < 1e-12
+    assert all(b < 1e-2 * a for a, b in itertools.pairwise(errs))
+
+
+def test_certify_says_why_a_curve_is_not_simulated() -> None:
+    """A free anchor the arc does not satisfy: certify still runs (error dynamics) and the
+    claim says why the formation was not simulated (holds = None)."""
+    sc = Scenario.from_dict(
+        {
+            "network": {"n_agents": 10, "D": [1.0, 1.0]},
+            "anchor": {"boundary": "neumann"},
+            "leader": {"K": [K, K]},
+            "formation": {"family": "arc", "radius": 1.0, "angle": 1.0},
+        }
+    )
+    cert = sc.certify()
+    claim = cert.to_dict()["theorems"][-1]
+    assert claim["holds"] is None and "`formation.family`" in claim["evidence"]

@@ -216,3 +216,30 @@ def test_package_import_does_not_load_plotting() -> None:
 def test_public_names() -> None:
     for name in plotting.__all__:
         assert hasattr(plotting, name)
+
+
+def test_formation_plot_draws_the_exact_curve_and_the_final_agents(tmp_path: Path) -> None:
+    """plot_formation: the target on 401 points of θ (exactly x̄(θ), here |x̄| = 1 on the
+    arc), the agents at the last time from the anchor, and the error in the title; the
+    simulate CLI's figures gain ``formation.png`` for a curve (and only then)."""
+    sc = cc.Scenario.from_dict(
+        {
+            "network": {"n_agents": 12, "D": [1.0, 1.0]},
+            "anchor": {"fix": "move"},
+            "leader": {"K": [8.0, 8.0]},
+            "formation": {"family": "arc", "radius": 1.0, "angle": 2.0},
+            "disturbance": {"kind": "none"},
+            "simulation": {"t_final": 10.0, "samples": 11},
+        }
+    )
+    res = sc.simulate()
+    ax = plotting.plot_formation(res)
+    target = ax.lines[0].get_xydata()
+    assert target.shape == (401, 2)
+    np.testing.assert_allclose(np.hypot(target[:, 0], target[:, 1]), 1.0, rtol=1e-12)
+    final = ax.lines[2].get_xydata()
+    np.testing.assert_allclose(final[1:], res.positions[-1])
+    np.testing.assert_allclose(final[0], res.anchor)
+    assert f"{res.formation_error[-1]:.3g}" in ax.get_title()
+    names = [p.name for p in plotting.paper_figures(res, tmp_path)]
+    assert "formation.png" in names

@@ -291,3 +291,33 @@ def test_certify_convergence_without_report(
         assert r["hinf_order"]["w->mean_error"] == pytest.approx(2.0, abs=1e-6)
     out = capsys.readouterr().out
     assert "H∞ w->mean_error" in out and "PDE" in out
+
+
+def test_curve_and_anchor_sections_say_the_json_numbers() -> None:
+    """The 'Curved formation' and 'Anchor offset' sections print the JSON's own numbers
+    (rendering check: same fmt() of the same values in Markdown and HTML)."""
+    from continuum_ctrl import Scenario
+    from continuum_ctrl.report import build_report, fmt
+
+    sc = Scenario.from_dict(
+        {
+            "network": {"n_agents": 10, "D": [1.0, 1.0]},
+            "leader": {"K": [8.0, 8.0]},
+            "formation": {"family": "arc", "radius": 1.0, "angle": 2.0},
+            "disturbance": {"kind": "none"},
+            "simulation": {"t_final": 10.0, "samples": 11},
+        }
+    )  # anchor at the origin, x̄(0) = (1, 0): the offset is reported without a fix
+    from continuum_ctrl.errors import FormationWarning
+
+    with pytest.warns(FormationWarning, match="settles on a curve"):
+        cert = sc.certify()
+    report = build_report(cert, convergence_sizes=None, figures=False)
+    md, page = report.to_markdown(), report.to_html()
+    study = report.data["anchor_offset"]
+    for text in (md, page):
+        assert "Curved formation (issue 7)" in text and "Anchor offset (issue 7, item 3)" in text
+        assert fmt(report.data["formation"]["simulated_final_error"]) in text
+        assert fmt(study["paper_setting"]["settled_error"]) in text
+        assert fmt(study["fixed_setting"]["simulated_final_error"]) in text
+    assert study["fix"] == "none" and study["fixed_setting"]["settled_error"] == 0.0

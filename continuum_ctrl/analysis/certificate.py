@@ -322,11 +322,19 @@ def certify(
     else:  # the paper's bounds and theorems are about the paper's system only
         pbounds = _general_bounds(gains, bounds)
         curve = getattr(net, "curve", None)
-        sim = scenario.simulate() if simulate and curve is not None else None
+        sim = None
         theorems = [_decay_claim(spectrum)]
-        if sim is not None:
-            theorems.append(_curve_claim(curve, sim))
-    anchor = anchor_offset_study(scenario, simulate=simulate)
+        if simulate and curve is not None:
+            try:
+                sim = scenario.simulate()
+            except ParameterError as exc:  # e.g. a free anchor the curve does not satisfy
+                theorems.append(Claim(f"the {curve.family} formation is reached", None, str(exc)))
+            if sim is not None:
+                theorems.append(_curve_claim(curve, sim))
+    try:
+        anchor = anchor_offset_study(scenario, simulate=simulate)
+    except ParameterError:  # the offset setting cannot be simulated (see the claims)
+        anchor = anchor_offset_study(scenario, simulate=False)
     verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
     return Certificate(
         scenario,
