@@ -174,7 +174,11 @@ class Report:
                     ["K", fmt(sc["leader"].get("K"))],
                     *_general_rows(sc),
                     _formation_row(sc["formation"]),
-                    ["anchor", fmt(sc["anchor"]["position"])],
+                    [
+                        "anchor",
+                        fmt(sc["anchor"]["position"])
+                        + (f" (fix = {sc['anchor']['fix']})" if "fix" in sc["anchor"] else ""),
+                    ],
                     ["disturbance", _describe_disturbance(sc["disturbance"])],
                     [
                         "simulation",
