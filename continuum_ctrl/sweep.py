@@ -213,7 +213,7 @@ def _network(point: SweepPoint) -> FormationNetwork:
     return ParabolicNetwork(
         d,
         k,
-        t.formation,
+        t.curve if t.curve is not None else t.formation,
         anchor=t.anchor,
         advection=t.advection,
         reaction=lam,
@@ -223,6 +223,7 @@ def _network(point: SweepPoint) -> FormationNetwork:
         disturbance_profile=t.disturbance_profile if t.disturbance_location != "leader" else None,
         outputs=t.output_specs,
         scheme=t.scheme,
+        anchor_leader=t.anchor_leader,
     )
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from .._json import json_ready as _json_ready
 from ..discretize import ChainOperators
 from ..errors import ParameterError
+from .anchor import anchor_offset_study
 from .gains import CHANNELS, GainResult, frequency_response, hinf_norm
 from .large import (
     natural_bounded_real_certificate,
@@ -117,6 +118,7 @@ class Certificate:
     simulation: SimulationResult | None = field(default=None, repr=False)
     skipped: tuple[dict[str, str], ...] = ()
     """Parts not computed at this size (or replaced by a cheaper route), each with why."""
+    anchor_offset: dict[str, Any] | None = None
 
     @property
     def certified_stable(self) -> bool:
@@ -159,6 +161,19 @@ class Certificate:
             )
             paper_cond = {**paper_cond, "holds": None, "note": why}
             tight_cond = {**tight_cond, "holds": None, "note": why}
+        extra: dict[str, Any] = {}
+        if self.anchor_offset is not None:  # issue 7, item 3 (absent in the paper's case)
+            extra["anchor_offset"] = self.anchor_offset
+        curve = getattr(net, "curve", None)
+        if curve is not None:
+            extra["formation"] = {
+                **curve.to_dict(),
+                "size": curve.size(),
+                "proportional_limit": _optional_list(curve.proportional_limit(net.gain)),
+                "simulated_final_error": None
+                if self.simulation is None
+                else float(self.simulation.formation_error[-1]),
+            }
         return _json_ready(
             {
                 "continuum_ctrl_certificate": 1,
@@ -185,6 +200,7 @@ class Certificate:
                 "paper_bounds": self.paper_bounds,
                 "theorems": [c.to_dict() for c in self.theorems],
                 "skipped": [dict(s) for s in self.skipped],
+                **extra,
             }
         )
 
@@ -362,8 +378,20 @@ def certify(
             skipped.append({"part": "theorems: (15) as a matrix inequality", "reason": _NO_15})
     else:  # the paper's bounds and theorems are about the paper's system only
         pbounds = _general_bounds(gains, bounds)
+        curve = getattr(net, "curve", None)
         sim = None
         theorems = [_decay_claim(spectrum)]
+        if simulate and curve is not None:
+            try:
+                sim = scenario.simulate()
+            except ParameterError as exc:  # e.g. a free anchor the curve does not satisfy
+                theorems.append(Claim(f"the {curve.family} formation is reached", None, str(exc)))
+            if sim is not None:
+                theorems.append(_curve_claim(curve, sim))
+    try:
+        anchor = anchor_offset_study(scenario, simulate=simulate)
+    except ParameterError:  # the offset setting cannot be simulated (see the claims)
+        anchor = anchor_offset_study(scenario, simulate=False)
     verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
     return Certificate(
         scenario,
@@ -379,6 +407,23 @@ def certify(
         verdict,
         sim,
         tuple(skipped),
+        anchor,
+    )
+
+
+def _optional_list(x: Any) -> Any:
+    return None if x is None else np.asarray(x).tolist()
+
+
+def _curve_claim(curve: Any, sim: SimulationResult) -> Claim:
+    """The curved formation is reached: final L2 error against 1e-3 of the curve's size."""
+    final, size = float(sim.formation_error[-1]), curve.size()
+    return Claim(
+        f"the {curve.family} formation is reached: ‖y(T)‖ < 1e-3 × its size",
+        bool(final < 1e-3 * size),
+        f"simulated ‖y({sim.time[-1]:g})‖ = {final:.4g} on the chain of N = {sim.n_agents} "
+        f"agents, {final / size:.3g} of the curve's size {size:.4g} (the chain settles O(h²) "
+        "from the curve: finite differences are exact only on lines)",
     )
 
 
