@@ -37,6 +37,7 @@ from .errors import ParameterError
 from .terms import Boundary, OutputSpec, Profile
 
 if TYPE_CHECKING:
+    from .leaders import LawOperators
     from .spectral import SpectralOperators
 
 __all__ = ["Chain", "ChainOperators", "Operators", "ParabolicChainOperators"]
@@ -485,5 +486,6 @@ class ParabolicChainOperators:
         return np.swapaxes(a, -1, -2).reshape((*a.shape[:-2], 2 * self.n_nodes))
 
 
-Operators = Union[ChainOperators, ParabolicChainOperators, "SpectralOperators"]
-"""Any operator class: each exposes A, B, B_w, E, C_leader, C_z, weights, nodes, theta."""
+Operators = Union[ChainOperators, ParabolicChainOperators, "SpectralOperators", "LawOperators"]
+"""Any operator class: each exposes B_w, E, C_leader, C_z, weights, nodes, theta and
+closed_loop_A; the open-loop A, B are the chain's (``LawOperators.base`` for a leader law)."""

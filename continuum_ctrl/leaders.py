@@ -44,7 +44,7 @@ as N grows.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -54,7 +54,18 @@ from scipy import special
 from ._validate import as_float_array, as_matrix2
 from .errors import ParameterError
 
-__all__ = ["BacksteppingLeader", "PILeader", "backstepping_kernel", "kernel_derivative"]
+__all__ = [
+    "LEADER_LAWS",
+    "BacksteppingLeader",
+    "LawOperators",
+    "PILeader",
+    "backstepping_kernel",
+    "kernel_derivative",
+    "law_summary",
+]
+
+LEADER_LAWS = ("proportional", "pi", "backstepping")
+"""The scenario's ``[leader] law`` values: (9) (the default), PI, backstepping."""
 
 FloatArray = NDArray[np.float64]
 
@@ -144,9 +155,13 @@ class PILeader:
         c = sp.csr_matrix(C)
         return sp.hstack([c, sp.csr_matrix((c.shape[0], 2))]).tocsr()
 
+    n_extra: ClassVar[int] = 2
+    """The integrator states ξ appended to the chain's states."""
+    state_labels: ClassVar[tuple[str, ...]] = ("xi[0]", "xi[1]")
+
     def to_dict(self) -> dict[str, Any]:
         return {
-            "law": "proportional-integral",
+            "law": "pi",
             "K": self.gain.tolist(),
             "K_I": self.integral_gain.tolist(),
         }
@@ -221,15 +236,127 @@ class BacksteppingLeader:
         return f
 
     def closed_loop(self, A: Any, B: Any, theta: ArrayLike, weights: ArrayLike) -> FloatArray:
-        """A + Λ⊗I + B F (dense: the law feeds back every agent's error)."""
+        """A + B F (dense: the law feeds back every agent's error).
+
+        ``A`` is the open loop of y_t = D y_θθ + Λ y with u = 0, the reaction included
+        (:attr:`ParabolicChainOperators.A <continuum_ctrl.discretize.ParabolicChainOperators.A>`);
+        the law does not add Λ itself.
+        """
+        a = sp.csr_matrix(A)
         n = np.asarray(theta).size
-        a = sp.csr_matrix(A) + sp.kron(sp.csr_matrix(self.reaction), sp.identity(n))
+        if a.shape != (2 * n, 2 * n):
+            raise ParameterError(
+                f"`A` must be the 2N × 2N open loop of the {n} nodes in `theta`, got {a.shape}"
+            )
         return np.asarray(a.toarray() + np.asarray(B) @ self.feedback_matrix(theta, weights))
+
+    n_extra: ClassVar[int] = 0
+    state_labels: ClassVar[tuple[str, ...]] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "law": "backstepping",
+            "diffusion": self.diffusion.tolist(),
             "reaction": self.reaction.tolist(),
             "damping": self.damping.tolist(),
             "designed_decay_rate": self.designed_decay_rate,
         }
+
+
+LeaderLaw = PILeader | BacksteppingLeader
+
+
+def law_summary(law: LeaderLaw | None, gain: ArrayLike) -> dict[str, Any]:
+    """The leader law of a network for reports and JSON: ``law`` and its gains.
+
+    ``None`` is the paper's proportional law (9), u = −K y(1).
+    """
+    if law is None:
+        return {"law": "proportional", "K": np.asarray(gain, dtype=float).tolist()}
+    return law.to_dict()
+
+
+class LawOperators:
+    r"""A chain's operators closed by a leader law other than (9), in the augmented state.
+
+    The state is the chain's 2m node errors followed by the law's ``n_extra`` states (the
+    PI law's integrators ξ, none for backstepping). Every closed-loop analysis reads the
+    same names as on the chain's operators: :meth:`closed_loop_A`, ``B_w``, ``E``,
+    :meth:`output_matrix`, :meth:`split` / :meth:`join` (which drop / zero the law's
+    states: :math:`\xi(0) = 0`), ``n_states``; the grid (``chain``, ``theta``,
+    ``weights``, ``nodes``, ``n_nodes``, ``diffusion``) and the open loop (``base``) are the
+    chain's.
+
+    Parameters
+    ----------
+    base : Operators
+        The open-loop operators (``A`` including the reaction Λ).
+    law : PILeader or BacksteppingLeader
+    """
+
+    def __init__(self, base: Any, law: LeaderLaw) -> None:
+        self.base = base
+        self.law = law
+        self.chain = base.chain
+        self.theta = base.theta
+        self.weights = base.weights
+        self.nodes = base.nodes
+        self.n_nodes = base.n_nodes
+        self.diffusion = base.diffusion
+        self.n_extra = law.n_extra
+        self.n_states = base.n_states + law.n_extra
+
+    def closed_loop_A(self, gain: ArrayLike) -> sp.csr_matrix:
+        """The augmented closed loop; ``gain`` is the PI law's K (zero for backstepping)."""
+        b = self.base
+        if isinstance(self.law, PILeader):
+            pi = PILeader(gain, self.law.integral_gain)
+            return pi.closed_loop(b.A, b.B, b.C_leader)
+        k = as_matrix2("gain", gain)
+        if np.any(k):
+            raise ParameterError(
+                f"`leader.K` = {k.tolist()} is not used by the backstepping law (its gains "
+                "are the kernel's); leave K out"
+            )
+        return sp.csr_matrix(self.law.closed_loop(b.A, b.B, b.theta, b.weights))
+
+    def _rows(self, m: Any) -> FloatArray:
+        a = np.asarray(m, dtype=float)
+        return np.vstack([a, np.zeros((self.n_extra, a.shape[1]))])
+
+    def _cols(self, c: Any) -> sp.csr_matrix:
+        c = sp.csr_matrix(c)
+        return sp.hstack([c, sp.csr_matrix((c.shape[0], self.n_extra))]).tocsr()
+
+    @property
+    def B_w(self) -> FloatArray:
+        return self._rows(self.base.B_w)
+
+    @property
+    def E(self) -> FloatArray:
+        return self._rows(self.base.E)
+
+    @property
+    def C_leader(self) -> sp.csr_matrix:
+        return self._cols(self.base.C_leader)
+
+    @property
+    def C_z(self) -> sp.csr_matrix:
+        return self._cols(self.base.C_z)
+
+    def output_matrix(self, output: Any) -> sp.csr_matrix:
+        return self._cols(self.base.output_matrix(output))
+
+    def split(self, state: ArrayLike) -> FloatArray:
+        """Augmented state(s) → node values (..., m, 2); the law's states are dropped."""
+        s = np.asarray(state)
+        return np.asarray(self.base.split(s[..., : self.base.n_states]))
+
+    def law_states(self, state: ArrayLike) -> FloatArray:
+        """The law's own states (..., n_extra) of augmented state(s)."""
+        return np.asarray(state)[..., self.base.n_states :]
+
+    def join(self, agents: ArrayLike) -> FloatArray:
+        """Node values (..., m, 2) → augmented state(s), the law's states zero."""
+        y = np.asarray(self.base.join(agents))
+        return np.concatenate([y, np.zeros((*y.shape[:-1], self.n_extra))], axis=-1)

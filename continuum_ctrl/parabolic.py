@@ -34,6 +34,7 @@ from ._validate import as_matrix2, frozen_array
 from .discretize import Chain, Operators, ParabolicChainOperators
 from .errors import ParameterError
 from .formation import LinearFormation
+from .leaders import BacksteppingLeader, LawOperators, PILeader, law_summary
 from .model import FormationNetwork
 from .terms import DISTURBANCE_LOCATIONS, LEADER_BOUNDARIES, Boundary, OutputSpec, Profile
 
@@ -67,6 +68,12 @@ class ParabolicNetwork(FormationNetwork):
     scheme : {"chain", "spectral"}
         The discretisation :meth:`operators` builds: the N-agent chain, or
         Legendre–Gauss–Lobatto collocation of degree N (:mod:`continuum_ctrl.spectral`).
+    leader_law : PILeader or BacksteppingLeader, optional
+        A leader law other than the paper's (9) (None, the default: u = −K y(1)). A PI law
+        needs a leader that measures y(1) (Neumann/Robin) and its K equal to ``gain``; the
+        backstepping law a fixed (Dirichlet) anchor, a Neumann leader, no advection, the
+        chain scheme, K = 0, and its D, Λ equal to the network's. :meth:`operators` then
+        returns :class:`~continuum_ctrl.leaders.LawOperators` (the augmented loop).
     """
 
     advection: FloatArray
@@ -77,6 +84,7 @@ class ParabolicNetwork(FormationNetwork):
     disturbance_profile: Profile
     output_specs: tuple[OutputSpec, ...]
     scheme: str
+    leader_law: PILeader | BacksteppingLeader | None
 
     def __init__(
         self,
@@ -93,6 +101,7 @@ class ParabolicNetwork(FormationNetwork):
         disturbance_profile: Profile | Any = None,
         outputs: Sequence[OutputSpec | str] | None = None,
         scheme: str = "chain",
+        leader_law: PILeader | BacksteppingLeader | None = None,
     ) -> None:
         super().__init__(diffusion, gain, formation, anchor=anchor)
         if scheme not in ("chain", "spectral"):
@@ -141,6 +150,8 @@ class ParabolicNetwork(FormationNetwork):
         object.__setattr__(self, "disturbance_profile", profile)
         object.__setattr__(self, "output_specs", specs)
         object.__setattr__(self, "scheme", scheme)
+        _check_law(self, leader_law)
+        object.__setattr__(self, "leader_law", leader_law)
 
     @property
     def is_paper_case(self) -> bool:
@@ -148,6 +159,7 @@ class ParabolicNetwork(FormationNetwork):
         paper's two outputs: then every number equals the paper network's."""
         return (
             self.scheme == "chain"
+            and self.leader_law is None
             and not np.any(self.advection)
             and not np.any(self.reaction)
             and self.anchor_boundary.kind == "dirichlet"
@@ -182,10 +194,21 @@ class ParabolicNetwork(FormationNetwork):
             else None,
             "outputs": self.output_specs,
             "scheme": self.scheme,
+            "leader_law": self.leader_law,
         }
         unknown = sorted(set(changes) - set(kwargs))
         if unknown:
             raise ParameterError(f"unknown network argument(s) {unknown}; valid: {sorted(kwargs)}")
+        law = kwargs["leader_law"]
+        if isinstance(law, PILeader) and "gain" in changes and "leader_law" not in changes:
+            kwargs["leader_law"] = PILeader(changes["gain"], law.integral_gain)
+        if isinstance(law, BacksteppingLeader) and "leader_law" not in changes:
+            if "diffusion" in changes or "reaction" in changes:  # the kernel follows D, Λ
+                kwargs["leader_law"] = BacksteppingLeader(
+                    changes.get("diffusion", self.diffusion),
+                    changes.get("reaction", self.reaction),
+                    law.damping,
+                )
         kwargs.update(changes)
         d, k = kwargs.pop("diffusion"), kwargs.pop("gain")
         return ParabolicNetwork(d, k, kwargs.pop("formation"), **kwargs)
@@ -198,7 +221,7 @@ class ParabolicNetwork(FormationNetwork):
             from .spectral import SpectralOperators
 
             cls = SpectralOperators
-        return cls(
+        base = cls(
             n_agents,
             self.diffusion,
             advection=self.advection,
@@ -208,6 +231,14 @@ class ParabolicNetwork(FormationNetwork):
             disturbance_location=self.disturbance_location,
             disturbance_profile=self.disturbance_profile,
         )
+        if self.leader_law is None:
+            return base
+        return LawOperators(base, self.leader_law)
+
+    @property
+    def leader_summary(self) -> dict[str, Any]:
+        """The leader law and its gains (``law``, ``K``, ``K_I``, ``designed_decay_rate``…)."""
+        return law_summary(self.leader_law, self.gain)
 
     def check_grid(self, n_agents: int) -> None:
         """Refuse profiles whose sample count does not fit N agents (naming the key)."""
@@ -254,6 +285,8 @@ class ParabolicNetwork(FormationNetwork):
                 "outputs": [o.to_dict() for o in self.output_specs],
             }
         )
+        if self.leader_law is not None:  # the paper's law keeps its dictionary unchanged
+            out["leader_law"] = self.leader_summary
         return out
 
     def disturbance_spec(self) -> dict[str, Any]:
@@ -261,6 +294,69 @@ class ParabolicNetwork(FormationNetwork):
         if self.disturbance_location == "leader":
             return {"location": "leader"}
         return {"location": "distributed", "profile": self.disturbance_profile.to_json()}
+
+
+def _check_law(net: ParabolicNetwork, law: Any) -> None:
+    """Refuse a leader law the network cannot carry, naming the scenario key."""
+    if law is None:
+        return
+    if isinstance(law, PILeader):
+        if net.leader_boundary.dirichlet:
+            raise ParameterError(
+                "`leader.law` = 'pi' integrates the leader's error y(1), which a Dirichlet "
+                "leader prescribes (`leader.boundary` = 'dirichlet'); use a Neumann/Robin leader"
+            )
+        if not np.array_equal(law.gain, net.gain):
+            raise ParameterError(
+                f"the PI law's K = {law.gain.tolist()} must equal `leader.K` = {net.gain.tolist()}"
+            )
+        return
+    if isinstance(law, BacksteppingLeader):
+        checks = [
+            (
+                net.leader_boundary.kind == "neumann",
+                "`leader.boundary`",
+                f"must be 'neumann' (the kernel targets y_θ(1) = u + w), got "
+                f"{net.leader_boundary.kind!r}",
+            ),
+            (
+                net.anchor_boundary.dirichlet,
+                "`anchor.boundary`",
+                f"must be 'dirichlet' (the kernel has k(θ, 0) = 0 for y(0) fixed), got "
+                f"{net.anchor_boundary.kind!r}",
+            ),
+            (
+                not np.any(net.advection),
+                "`network.advection`",
+                f"must be 0 (the kernel is for y_t = D y_θθ + Λ y), got {net.advection.tolist()}",
+            ),
+            (
+                net.scheme == "chain",
+                "`network.scheme`",
+                f"must be 'chain' (the law's integral is the chain's trapezoid rule), got "
+                f"{net.scheme!r}",
+            ),
+            (
+                not np.any(net.gain),
+                "`leader.K`",
+                f"is not used by the backstepping law (its gains are the kernel's); leave it "
+                f"out, got {net.gain.tolist()}",
+            ),
+            (
+                np.array_equal(law.diffusion, net.diffusion)
+                and np.array_equal(law.reaction, net.reaction),
+                "`network.D`/`network.reaction`",
+                "must be the ones the backstepping kernel was designed for",
+            ),
+        ]
+        for ok, key, what in checks:
+            if not ok:
+                raise ParameterError(f"`leader.law` = 'backstepping': {key} {what}")
+        return
+    raise ParameterError(
+        f"`leader_law` must be a PILeader, a BacksteppingLeader or None (the paper's law), "
+        f"got {type(law).__name__}"
+    )
 
 
 def _boundary(value: Boundary | str, name: str) -> Boundary:

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from .discretize import Chain, Operators
 from .errors import DenseSizeError, ParameterError
+from .leaders import LawOperators
 from .model import FormationNetwork
 
 if TYPE_CHECKING:  # python-control imports matplotlib: load it only when a model is built
@@ -167,19 +168,25 @@ def _output_matrices(
             labels += _labels("leader_error", 2)
         elif kind == "z":
             blocks.append(ops.C_z)
-            labels += _labels("z", ops.n_states)
+            labels += _labels("z", ops.C_z.shape[0])
         elif kind in integrals:
             blocks.append(ops.output_matrix(integrals[kind]))
             labels += _labels(kind, 2)
         else:
-            blocks.append(sp.identity(ops.n_states, format="csr"))
-            labels += _labels("agent_error", ops.n_states)
+            m2 = 2 * ops.n_nodes  # the chain's states (a leader law's own states excluded)
+            blocks.append(sp.eye(m2, ops.n_states, format="csr"))
+            labels += _labels("agent_error", m2)
     return sp.vstack(blocks, format="csr"), labels
 
 
 def _state_labels(nodes: Sequence[int] | NDArray[np.intp]) -> tuple[str, ...]:
     """``y1[j]``, ``y2[j]`` for the state nodes j (agents 1..N in the paper's chain)."""
     return tuple(f"y{a + 1}[{int(i)}]" for a in range(2) for i in nodes)
+
+
+def _law_state_labels(network: FormationNetwork) -> tuple[str, ...]:
+    law = getattr(network, "leader_law", None)
+    return () if law is None else tuple(law.state_labels)
 
 
 def open_loop(
@@ -200,7 +207,9 @@ def open_loop(
         Output groups from :data:`OUTPUT_KINDS` (and the network's integral outputs by
         name), in order; default :func:`default_outputs`.
     """
-    ops = network.operators(n_agents)
+    law_ops = network.operators(n_agents)
+    # a leader law's operators: the open-loop plant is the chain's
+    ops = law_ops.base if isinstance(law_ops, LawOperators) else law_ops
     outputs = default_outputs(network) if outputs is None else outputs
     c, out_labels = _output_matrices(ops, outputs, network)
     b = np.hstack([ops.B, ops.B_w])
@@ -222,8 +231,9 @@ def closed_loop(
     *,
     outputs: Sequence[str] | None = None,
 ) -> SparseStateSpace:
-    """The chain under the leader law (13), u = −K y_N (u = 0 at a Dirichlet leader), with
-    inputs ``w[0], w[1]`` (sparse)."""
+    """The chain under the leader law (13), u = −K y_N (u = 0 at a Dirichlet leader), or
+    the network's PI/backstepping law (states: the chain's, then the law's), with inputs
+    ``w[0], w[1]`` (sparse)."""
     ops = network.operators(n_agents)
     outputs = default_outputs(network) if outputs is None else outputs
     c, out_labels = _output_matrices(ops, outputs, network)
@@ -232,7 +242,7 @@ def closed_loop(
         B=np.array(ops.B_w),
         C=c,
         D=np.zeros((c.shape[0], 2)),
-        state_labels=_state_labels(ops.nodes),
+        state_labels=_state_labels(ops.nodes) + _law_state_labels(network),
         input_labels=("w[0]", "w[1]"),
         output_labels=tuple(out_labels),
         name="closed_loop",
@@ -270,6 +280,11 @@ def interconnected_closed_loop(
     import control
 
     outputs = default_outputs(network) if outputs is None else outputs
+    if getattr(network, "leader_law", None) is not None:
+        raise ParameterError(
+            "`interconnected_closed_loop` interconnects the plant with the static law (9); "
+            "for a PI or backstepping leader use `closed_loop` (the augmented loop)"
+        )
     leader = getattr(network, "leader_boundary", None)
     if leader is not None and leader.dirichlet:
         return closed_loop(network, n_agents, outputs=outputs).to_statespace(

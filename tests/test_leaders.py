@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from _refusal import refused
 
-from continuum_ctrl.discretize import ChainOperators
+from continuum_ctrl.discretize import ChainOperators, ParabolicChainOperators
 from continuum_ctrl.errors import ParameterError
 from continuum_ctrl.leaders import (
     BacksteppingLeader,
@@ -60,10 +60,13 @@ def test_backstepping_stabilises_and_reaches_the_designed_decay_at_second_order(
     assert law.designed_decay_rate == pytest.approx(C + D * np.pi**2 / 4, rel=1e-15)
     errors = []
     for n in (25, 50, 100, 200):
-        ops = ChainOperators(n, np.diag([D, D]))
-        open_loop = ops.A.toarray() + LAM * np.eye(2 * n)
+        ops = ParabolicChainOperators(n, np.diag([D, D]), reaction=[LAM, LAM])
+        open_loop = ops.A.toarray()  # the reaction is in A
+        np.testing.assert_array_equal(
+            open_loop, ChainOperators(n, np.diag([D, D])).A.toarray() + LAM * np.eye(2 * n)
+        )
         assert np.linalg.eigvals(open_loop).real.max() > 0.1  # unstable without control
-        a = law.closed_loop(ops.A, ops.B, ops.chain.theta, ops.chain.weights)
+        a = law.closed_loop(ops.A, ops.B, ops.theta, ops.weights)
         rate = -np.linalg.eigvals(a).real.max()
         errors.append(abs(rate - law.designed_decay_rate))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))

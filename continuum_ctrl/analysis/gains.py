@@ -72,7 +72,7 @@ def channel_operator(
     if out.kind == "leader_error":
         labels: tuple[str, ...] = ("leader_error[0]", "leader_error[1]")
     elif out.kind == "formation_error":
-        labels = tuple(f"z[{i}]" for i in range(ops.n_states))
+        labels = tuple(f"z[{i}]" for i in range(c.shape[0]))
     else:
         labels = (f"{out.name}[0]", f"{out.name}[1]")
     return ChannelOperator(channel, a, np.array(ops.B_w), c, labels, ops.chain.n_agents)
@@ -177,6 +177,8 @@ def analytic_gain(network: FormationNetwork, channel: str) -> float | None:
     Beyond the paper's case: :func:`continuum_ctrl.analysis.closed_form.analytic_hinf`
     (the DC gain of the two-point BVP where the peak provably sits at ω = 0).
     """
+    if getattr(network, "leader_law", None) is not None:
+        return None  # no closed form for the PI / backstepping loops here
     if not network.is_paper_case:
         from .closed_form import analytic_hinf
 

@@ -55,6 +55,7 @@ __all__ = [
     "bounded_real_certificate",
     "decay_rate_certificate",
     "lyapunov_certificate",
+    "lyapunov_equation_certificate",
     "verify_bounded_real",
     "verify_decay_rate",
     "verify_lyapunov",
@@ -226,16 +227,24 @@ def verify_bounded_real(A: Any, B: FloatArray, C: Any, P: FloatArray) -> Verific
 
 # -- solving (cvxpy + Clarabel) ---------------------------------------------------------
 def _scaling(ops: Operators) -> FloatArray:
-    """S = D^{-1/2} ⊗ W^{1/2} (dense 2m×2m, block structure; m state nodes)."""
+    """S = D^{-1/2} ⊗ W^{1/2} (dense 2m×2m, block structure; m state nodes), and the
+    identity on a leader law's own states (the PI law's ξ) beyond the chain's 2m."""
     dm = la.sqrtm(np.linalg.inv(ops.diffusion)).real
-    return np.kron(dm, np.diag(np.sqrt(ops.weights)))
+    s = np.kron(dm, np.diag(np.sqrt(ops.weights)))
+    extra = ops.n_states - s.shape[0]
+    return s if extra == 0 else la.block_diag(s, np.eye(extra))
 
 
-def _p_variable(cp: Any, n_agents: int, structure: str) -> tuple[Any, Any]:
-    n = 2 * n_agents
+def _p_variable(cp: Any, ops: Operators, structure: str) -> tuple[Any, Any]:
+    n_agents, n = ops.n_nodes, ops.n_states
     if structure == "dense":
         p = cp.Variable((n, n), symmetric=True)
         return p, p
+    if structure == "block-diagonal" and n != 2 * n_agents:
+        raise ParameterError(
+            f"`structure` = {structure!r} (one 2 × 2 block per agent) has no place for the "
+            f"leader law's {n - 2 * n_agents} own states; use 'dense'"
+        )
     if structure == "block-diagonal":
         d0 = cp.Variable(n_agents)
         d1 = cp.Variable(n_agents)
@@ -376,7 +385,6 @@ def _lyapunov_like(
 ) -> LMICertificate:
     ops = network.operators(n_agents)
     n_agents = ops.chain.n_agents
-    m_nodes = ops.n_nodes
     a = ops.closed_loop_A(network.gain).toarray()
     s = _scaling(ops)
     s_inv = np.linalg.inv(s)
@@ -384,9 +392,8 @@ def _lyapunov_like(
     kind = "lyapunov" if decay is None else "decay_rate"
 
     def run(cp: Any) -> tuple[Any, Any, Any, Any]:
-        p, _ = _p_variable(cp, m_nodes, structure)
-        n = 2 * m_nodes
-        eye = np.eye(n)
+        p, _ = _p_variable(cp, ops, structure)
+        eye = np.eye(ops.n_states)
         lhs = at.T @ p + p @ at
         if decay is None:
             cons = [p >> eye, _symexpr(cp, lhs) << -eye]
@@ -407,6 +414,68 @@ def _lyapunov_like(
         return prob, p_full, (lambda: decay), verify
 
     return _certificate(kind, None, structure, n_agents, solver, run)
+
+
+def lyapunov_equation_certificate(
+    network: FormationNetwork, n_agents: int, *, target: float | None = None
+) -> LMICertificate:
+    r"""Stability (``target`` None) or a decay rate, with P from a Lyapunov *equation*.
+
+    Solver-free: P solves :math:`(A + \alpha I)^T P + P (A + \alpha I) = -I` (scipy's
+    ``solve_continuous_lyapunov``, in the scaled coordinates of the LMIs, α = ``target``
+    or 0), and is then verified like an LMI's P: :func:`verify_lyapunov`, and for a decay
+    rate :func:`verify_decay_rate`, whose value is the largest α the P proves beyond its
+    rounding margin (≥ ``target`` in exact arithmetic: :math:`-(A^TP + PA) = I + 2\alpha P`).
+    The kind is ``"lyapunov"`` or ``"decay_rate"``, the structure ``"lyapunov-equation"``.
+    """
+    ops = network.operators(n_agents)
+    n_ag = ops.chain.n_agents
+    a = ops.closed_loop_A(network.gain).toarray()
+    s = _scaling(ops)
+    alpha = 0.0 if target is None else float(target)
+    at = s @ a @ np.linalg.inv(s) + alpha * np.eye(a.shape[0])
+    kind = "lyapunov" if target is None else "decay_rate"
+    solver = "scipy.linalg.solve_continuous_lyapunov"
+    t0 = time.perf_counter()
+    try:
+        pt = la.solve_continuous_lyapunov(at.T, -np.eye(a.shape[0]))
+    except (la.LinAlgError, ValueError) as exc:
+        return LMICertificate(
+            kind,
+            None,
+            "lyapunov-equation",
+            "inconclusive",
+            f"{solver} failed: {exc}",
+            None,
+            None,
+            None,
+            solver,
+            None,
+            time.perf_counter() - t0,
+            n_ag,
+        )
+    seconds = time.perf_counter() - t0
+    p = s.T @ _sym(pt) @ s
+    check = verify_lyapunov(a, p) if target is None else verify_decay_rate(a, p)
+    state = "verified" if check.ok else "inconclusive"
+    reason = (
+        check.reason if check.ok else f"the Lyapunov equation's P does not pass: {check.reason}"
+    )
+    return LMICertificate(
+        kind,
+        None,
+        "lyapunov-equation",
+        state,
+        reason,
+        check.value,
+        None if target is None else alpha,
+        check.margin,
+        solver,
+        None,
+        seconds,
+        n_ag,
+        p,
+    )
 
 
 def _dc_scale(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
@@ -458,7 +527,7 @@ def bounded_real_certificate(
     n_ag = ops.chain.n_agents
 
     def run(cp: Any) -> tuple[Any, Any, Any, Any]:
-        p, _ = _p_variable(cp, ops.n_nodes, structure)
+        p, _ = _p_variable(cp, ops, structure)
         g = cp.Variable(nonneg=True)
         top = at.T @ p + p @ at + ct.T @ ct
         block = cp.bmat([[_symexpr(cp, top), p @ bt], [(p @ bt).T, -g * np.eye(m)]])

@@ -105,6 +105,9 @@ def analytic_eigenvalues(network: FormationNetwork, count: int = 6) -> NDArray[n
     The paper's case uses the Robin roots of :mod:`.robin`; the general class the
     characteristic equation of :mod:`.closed_form`.
     """
+    law = getattr(network, "leader_law", None)
+    if law is not None:
+        return _law_eigenvalues(law, count)
     if not network.is_paper_case:
         from .closed_form import analytic_eigenvalues_general
 
@@ -113,6 +116,20 @@ def analytic_eigenvalues(network: FormationNetwork, count: int = 6) -> NDArray[n
     if np.any(d != np.diag(np.diag(d))) or np.any(k != np.diag(np.diag(k))):
         return None
     vals = np.concatenate([robin_eigenvalues(d[j, j], k[j, j], count) for j in range(2)])
+    return np.sort(vals)[::-1][:count]
+
+
+def _law_eigenvalues(law: Any, count: int) -> NDArray[np.float64] | None:
+    r"""The backstepping loop's PDE eigenvalues are the target's,
+    :math:`-c_j - d_j((2n - 1)\pi/2)^2` (the Volterra map is invertible); the PI loop has
+    no closed form here (None)."""
+    from ..leaders import BacksteppingLeader
+
+    if not isinstance(law, BacksteppingLeader):
+        return None
+    mu = ((2 * np.arange(1, count + 1) - 1) * np.pi / 2) ** 2
+    d = np.diag(law.diffusion)
+    vals = np.concatenate([-law.damping[j] - d[j] * mu for j in range(2)])
     return np.sort(vals)[::-1][:count]
 
 
