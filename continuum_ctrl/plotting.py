@@ -14,7 +14,7 @@ paths are drawn, always including the first agent and the leader.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -40,6 +40,7 @@ __all__ = [
     "plot_bode",
     "plot_convergence",
     "plot_errors",
+    "plot_law_comparison",
     "plot_paths",
     "plot_spatiotemporal",
 ]
@@ -292,6 +293,36 @@ def plot_errors(result: SimulationResult, ax: Axes | None = None) -> Axes:
     ax.set_xlabel("time t")
     ax.set_ylabel("error")
     ax.set_title(f"error decay, {_gain_label(res)}")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
+def plot_law_comparison(results: Mapping[str, SimulationResult], ax: Axes | None = None) -> Axes:
+    """Formation error ‖y(t)‖ of one scenario under several leader laws, on a log axis.
+
+    Parameters
+    ----------
+    results : mapping of str to SimulationResult
+        A label (e.g. the law) for each simulated swarm.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw on; default a new Figure.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    if ax is None:
+        ax = _new_axes()
+    for label, result in results.items():
+        res = _check_result(result)
+        times = _subsample(res.time.size, 20 * _MAX_LINE_POINTS)
+        err = res.formation_error[times]
+        ax.plot(res.time[times], np.where(err > 0, err, np.nan), label=f"{label}: ‖y(t)‖")
+    ax.set_yscale("log")
+    ax.set_xlabel("time t")
+    ax.set_ylabel("formation error ‖y(t)‖")
+    ax.set_title("leader laws under the same disturbance")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, which="both", alpha=0.3)
     return ax

@@ -120,11 +120,15 @@ def general_convergence_table(
         gains = {
             ch: hinf_norm(net, n, channel=ch, decay_rate=spec.decay_rate) for ch in net.channels
         }
+        row: dict[str, Any] = {}
+        if getattr(net, "leader_law", None) is not None:
+            row["certified_decay_rate"] = _certified_decay_rate(net, n, spec)
         rows.append(
             {
                 "n_agents": int(n),
                 "decay_rate": spec.decay_rate,
                 "decay_rate_analytic": spec.analytic_decay_rate,
+                **row,
                 "hinf": {ch: g.hinf if np.isfinite(g.hinf) else None for ch, g in gains.items()},
                 "hinf_analytic": {ch: g.analytic for ch, g in gains.items()},
                 "hinf_order": dict.fromkeys(gains),
@@ -137,9 +141,29 @@ def general_convergence_table(
             continue
         ref = a["decay_rate_analytic"]
         b["decay_rate_order"] = _order(a["decay_rate"], b["decay_rate"], ref)
+        if "certified_decay_rate" in b:
+            b["certified_decay_rate_order"] = _order(
+                a["certified_decay_rate"], b["certified_decay_rate"], ref
+            )
         for ch in net.channels:
             b["hinf_order"][ch] = _order(a["hinf"][ch], b["hinf"][ch], a["hinf_analytic"][ch])
     return rows
+
+
+CERTIFIED_DECAY_MAX_AGENTS = 160
+"""The convergence table's certified decay rate (a dense Lyapunov equation) up to this N."""
+
+
+def _certified_decay_rate(net: Any, n: int, spec: Any) -> float | None:
+    """The decay rate a Lyapunov-equation P proves (verified with its rounding margin) for
+    α = (1 − 10⁻⁶)·(the chain's spectral rate); None beyond
+    :data:`CERTIFIED_DECAY_MAX_AGENTS`, for an unstable loop, or if not verified."""
+    from .analysis.lmi import lyapunov_equation_certificate
+
+    if n > CERTIFIED_DECAY_MAX_AGENTS or not spec.stable:
+        return None
+    cert = lyapunov_equation_certificate(net, n, target=spec.decay_rate * (1.0 - 1e-6))
+    return cert.value if cert.verified else None
 
 
 def _order(a: float | None, b: float | None, ref: float | None) -> float | None:
@@ -172,6 +196,7 @@ class Report:
                     ["scheme", sc["network"]["scheme"]],
                     ["D", fmt(sc["network"]["D"])],
                     ["K", fmt(sc["leader"].get("K"))],
+                    *_law_rows(d.get("leader_law")),
                     *_general_rows(sc),
                     ["formation [[a1, a2], [a3, a4]]", fmt(sc["formation"]["coefficients"])],
                     ["anchor", fmt(sc["anchor"]["position"])],
@@ -187,7 +212,11 @@ class Report:
                 if "outputs" not in sc
                 else "The PDE x_t = D x_θθ + B x_θ + Λ x + b(θ) w_d with the end conditions "
                 "above and the leader law u = −K y(1) (u = 0 at a Dirichlet leader), "
-                "discretised by the chain with second-order ghost nodes (issue 6).",
+                "discretised by the chain with second-order ghost nodes (issue 6)."
+                if "leader_law" not in d
+                else "The PDE x_t = D x_θθ + B x_θ + Λ x + b(θ) w_d with the end conditions "
+                f"above under the {_LAW_TEXT[d['leader_law']['law']]}, discretised by the "
+                "chain with second-order ghost nodes (issues 6, 7).",
             )
         )
         pc, tc = d["paper_condition"], d["tight_condition"]
@@ -333,6 +362,30 @@ class Report:
                 "",
             )
         )
+        cd = (d.get("leader_law") or {}).get("constant_disturbance")
+        if cd is not None:
+            law = d["leader_law"]["law"]
+            out.append(
+                (
+                    f"Leader laws at a constant disturbance w → {fmt(cd['w_limit'])}",
+                    ["leader law", "steady ‖y_∞‖ (chain)", "simulated ‖y(T)‖", "PDE offset"],
+                    [
+                        [
+                            law,
+                            fmt(cd["steady_formation_error"]),
+                            fmt(cd["final_formation_error"]),
+                            "0" if law == "pi" else "—",
+                        ],
+                        [
+                            "proportional (9), same K",
+                            fmt(cd["steady_formation_error_proportional"]),
+                            fmt(cd["final_formation_error_proportional"]),
+                            fmt(cd["proportional_offset_pde"]),
+                        ],
+                    ],
+                    cd["note"] + " (figure law_comparison.png).",
+                )
+            )
         conv = d.get("convergence") or []
         if conv and "hinf" in conv[0]:
             out.append(_general_convergence_section(conv))
@@ -481,16 +534,51 @@ def _general_rows(sc: dict[str, Any]) -> list[list[str]]:
     ]
 
 
+_LAW_TEXT = {
+    "pi": "proportional-integral leader law u = −K y(1) − K_I ξ, ξ̇ = y(1) (2 integrator "
+    "states ξ(0) = 0 appended to the chain's)",
+    "backstepping": "backstepping leader law u = k(1, 1) y(1) + ∫ k_θ(1, s) y(s) ds "
+    "(modified-Bessel kernel, the integral the chain's trapezoid rule)",
+}
+
+
+def _law_rows(law: dict[str, Any] | None) -> list[list[str]]:
+    """The leader law's rows of the model section (none for the paper's law (9))."""
+    if law is None:
+        return []
+    rows = [["leader law", law["law"]]]
+    if law["law"] == "pi":
+        rows.append(["K_I", fmt(law["K_I"])])
+    else:
+        rows += [
+            ["damping c", fmt(law["damping"])],
+            ["designed decay rate min c + dπ²/4", fmt(law["designed_decay_rate"])],
+        ]
+    rows.append(
+        [
+            "certified decay rate (verified P)",
+            f"{fmt(law['certified_decay_rate'])} ({law['scope']}; chain spectrum "
+            f"{fmt(law['chain_decay_rate'])})",
+        ]
+    )
+    return rows
+
+
 def _general_convergence_section(
     conv: list[dict[str, Any]],
 ) -> tuple[str, list[str], list[list[str]], str]:
     channels = list(conv[0]["hinf"])
+    certified = "certified_decay_rate" in conv[0]
     header = ["N", "decay rate", "order"]
+    if certified:
+        header += ["certified decay rate (verified P)", "order"]
     for ch in channels:
         header += [f"H∞ {ch}", "order"]
     rows = []
     for r in conv:
         row = [fmt(r["n_agents"]), fmt(r["decay_rate"]), fmt(r.get("decay_rate_order"))]
+        if certified:
+            row += [fmt(r["certified_decay_rate"]), fmt(r.get("certified_decay_rate_order"))]
         for ch in channels:
             row += [fmt(r["hinf"][ch]), fmt(r["hinf_order"][ch])]
         rows.append(row)
@@ -530,6 +618,7 @@ def build_report(
         plot_bode,
         plot_convergence,
         plot_errors,
+        plot_law_comparison,
         plot_paths,
         plot_spatiotemporal,
     )
@@ -557,6 +646,13 @@ def build_report(
             proj = "3d" if "x" in name.split("_")[1][:2] else None
             draw(fig.add_subplot(projection=proj))
             report.figures[name] = _png(fig)
+    if sim is not None and certificate.comparison is not None:
+        fig = Figure(figsize=(6.4, 4.8), layout="constrained")
+        law = data["leader_law"]["law"]
+        plot_law_comparison(
+            {law: sim, "proportional (9), same K": certificate.comparison}, ax=fig.add_subplot()
+        )
+        report.figures["law_comparison.png"] = _png(fig)
     report.figures["bode.png"] = _png(plot_bode(scenario.network, scenario.n_agents))
     if conv:
         fig = Figure(figsize=(6.4, 4.8), layout="constrained")

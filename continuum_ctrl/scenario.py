@@ -24,6 +24,11 @@ misspelt keys are refused with the closest valid key.
     [leader]
     K = [5.0, 8.0]            # two numbers = diagonal, or a 2x2 matrix
     boundary = "neumann"      # "neumann" | "robin" (+ robin = R1) | "dirichlet" (no K)
+    law = "proportional"      # "proportional" (9) | "pi" (+ K_I) | "backstepping" (+ damping)
+    K_I = [0.5, 1.0]          # pi only: u = -K y(1) - K_I ∫ y(1) dt (two numbers or 2x2)
+    damping = 0.1             # backstepping only: c >= 0 (one or two numbers); no K; needs a
+                              # Dirichlet anchor, Neumann leader, no advection, diagonal D, Λ;
+                              # designed decay rate min_j c_j + d_j π²/4
 
     [formation]
     coefficients = [[0.0, 1.0], [0.0, 0.5]]   # [[a1, a2], [a3, a4]], eq. (8)
@@ -103,7 +108,11 @@ _GENERAL_DEFAULTS: dict[str, dict[str, Any]] = {
     "disturbance": {"location": "leader"},
 }
 """Keys of the general parabolic class (issue 6) and their defaults (the paper's case)."""
-_GENERAL_OPTIONAL = {"anchor": {"robin"}, "leader": {"robin"}, "disturbance": {"profile"}}
+_GENERAL_OPTIONAL = {
+    "anchor": {"robin"},
+    "leader": {"robin", "law", "K_I", "damping"},
+    "disturbance": {"profile"},
+}
 """Keys of the general class without a default (they need a non-default companion)."""
 _OUTPUT_KEYS = {"kind", "weight", "name"}
 _INITIAL_KINDS = {"gaussian": {"seed", "std", "mean"}, "zero": set(), "formation": set()}
@@ -336,7 +345,8 @@ class Scenario:
         g = {s: {**_GENERAL_DEFAULTS.get(s, {}), **general.get(s, {})} for s in _SCHEMA}
         leader_kind = g["leader"]["boundary"]
         k_given = "K" in (data.get("leader") or {})
-        if leader_kind == "dirichlet" and not k_given:
+        law_name = _law_name(g["leader"])
+        if (leader_kind == "dirichlet" or law_name == "backstepping") and not k_given:
             t = {**t, "leader": {**t["leader"], "K": [0.0, 0.0]}}
         specs = _output_specs(outputs)
         base = cls._from_tables(t, name)
@@ -356,6 +366,8 @@ class Scenario:
                 outputs=specs,
                 scheme=_string("network.scheme", t["network"]["scheme"]),
             )
+            if law_name != "proportional":
+                wide = wide.replace(leader_law=_leader_law(law_name, g["leader"], wide))
         except ScenarioError:
             raise
         except ParameterError as exc:
@@ -503,6 +515,7 @@ class Scenario:
         reads exactly as before.
         """
         out = self._paper_dict()
+        from .leaders import PILeader
         from .parabolic import ParabolicNetwork
 
         net = self.network
@@ -515,6 +528,14 @@ class Scenario:
                 del out["leader"]["K"]
             out["disturbance"].update(net.disturbance_spec())
             out["outputs"] = [o.to_dict() for o in net.outputs]
+            law = net.leader_law
+            if law is not None:  # the paper's law (9) writes no `law` key
+                out["leader"]["law"] = net.leader_summary["law"]
+                if isinstance(law, PILeader):
+                    out["leader"]["K_I"] = law.integral_gain.tolist()
+                else:
+                    out["leader"]["damping"] = law.damping.tolist()
+                    del out["leader"]["K"]
         return out
 
     def _paper_dict(self) -> dict[str, Any]:
@@ -549,6 +570,43 @@ def _with_scheme(network: FormationNetwork, scheme: str) -> FormationNetwork:
             network.diffusion, network.gain, network.formation, anchor=network.anchor
         )
     return network.replace(scheme=scheme)
+
+
+def _law_name(leader: Mapping[str, Any]) -> str:
+    """``leader.law`` (default the paper's proportional law), its companions checked."""
+    from .leaders import LEADER_LAWS
+
+    law = _string("leader.law", leader.get("law", "proportional"))
+    if law not in LEADER_LAWS:
+        raise ScenarioError(
+            f"`leader.law` must be one of {list(LEADER_LAWS)}, got {law!r}"
+            + _suggest(law, list(LEADER_LAWS))
+        )
+    for key, owner in (("K_I", "pi"), ("damping", "backstepping")):
+        if key in leader and law != owner:
+            raise ScenarioError(
+                f"`leader.{key}` belongs to `leader.law` = {owner!r}, got law = {law!r}"
+            )
+    if law == "pi" and "K_I" not in leader:
+        raise ScenarioError("`leader.law` = 'pi' needs `leader.K_I` (two numbers or a 2x2 matrix)")
+    return law
+
+
+def _leader_law(name: str, leader: Mapping[str, Any], net: Any) -> Any:
+    """The PI or backstepping law object of ``[leader]`` on the network ``net``."""
+    from .leaders import BacksteppingLeader, PILeader
+
+    if name == "pi":
+        try:
+            return PILeader(net.gain, _named("leader.K_I", leader["K_I"]))
+        except ParameterError as exc:
+            raise ScenarioError(_rename(str(exc))) from exc
+    try:
+        return BacksteppingLeader(
+            net.diffusion, net.reaction, _named("leader.damping", leader.get("damping", 0.0))
+        )
+    except ParameterError as exc:
+        raise ScenarioError(f"`leader.law` = 'backstepping': {_rename(str(exc))}") from exc
 
 
 def _string(key: str, value: Any) -> str:
@@ -616,6 +674,9 @@ _RENAMES = {
     "`samples`": "`simulation.samples`",
     "`method`": "`simulation.method`",
     "`scheme`": "`network.scheme`",
+    "`reaction`": "`network.reaction`",
+    "`damping`": "`leader.damping`",
+    "`integral_gain`": "`leader.K_I`",
 }
 
 

@@ -116,3 +116,205 @@ def test_pi_leader_rejects_a_constant_disturbance() -> None:
 def test_bad_leader_parameters_are_refused(call, fragments) -> None:  # type: ignore[no-untyped-def]
     with refused(ParameterError, *fragments):
         call()
+
+
+# -- the laws on the network: scenario keys, simulation, spectrum, gains, certificates ----
+def _scenario(leader: dict, **tables: dict):  # type: ignore[no-untyped-def]
+    from continuum_ctrl.scenario import Scenario
+
+    return Scenario.from_dict({"leader": leader, **tables}, name="law")
+
+
+PI_KEYS = {"K": [5.0, 8.0], "law": "pi", "K_I": [0.5, 1.0]}
+WBAR = [1.0, 0.5]
+
+
+def test_pi_scenario_rejects_a_constant_disturbance_where_the_proportional_law_cannot() -> None:
+    """Acceptance (issue 7): constant w̄. References: the PI equilibrium algebra (ξ̇ = y(1) = 0
+    forces y ≡ 0) with exponential decay at the chain's rate α ≈ 0.083, so ‖y(T = 200)‖ ~
+    e^{−αT} ≈ 7·10⁻⁸ of the initial error; the proportional law's chain offset
+    ‖θ(I + K)⁻¹w̄‖_W = (Σ W_i θ_i²)^{1/2} |(I + K)⁻¹w̄| (DESIGN §2). The certificate is the
+    dense LMI on the 2N + 2 augmented states, re-checked here with numpy."""
+    sc = _scenario(
+        PI_KEYS,
+        disturbance={"kind": "constant", "value": WBAR},
+        simulation={"t_final": 200.0, "samples": 201},
+    )
+    cert = sc.certify()
+    assert cert.certified_stable and "Lyapunov LMI (dense P" in cert.stability.method
+    lyap = cert.lmis[0]
+    n = sc.n_agents
+    assert lyap.P is not None and lyap.P.shape == (2 * n + 2, 2 * n + 2)
+    a = sc.network.operators(n).closed_loop_A(sc.network.gain).toarray()
+    assert np.linalg.eigvalsh(lyap.P)[0] > 0
+    assert np.linalg.eigvalsh(a.T @ lyap.P + lyap.P @ a)[-1] < 0
+    assert cert.simulation is not None and cert.comparison is not None
+    assert cert.simulation.formation_error[-1] < 1e-6 * cert.simulation.formation_error[0]
+    chain = ParabolicChainOperators(n, np.diag([D, D]))
+    k = np.diag([5.0, 8.0])
+    offset = np.sqrt(chain.weights @ chain.theta**2) * np.linalg.norm(
+        np.linalg.solve(np.eye(2) + k, WBAR)
+    )
+    assert cert.comparison.formation_error[-1] == pytest.approx(offset, rel=1e-6)
+    data = cert.to_dict()
+    cd = data["leader_law"]["constant_disturbance"]
+    assert cd["steady_formation_error"] <= 1e-9 * np.linalg.norm(WBAR)
+    assert cd["steady_formation_error_proportional"] == pytest.approx(offset, rel=1e-10)
+    claim = data["theorems"][-1]
+    assert claim["claim"].startswith("constant disturbance") and claim["holds"] is True
+    assert data["leader_law"]["law"] == "pi" and data["discretisation"]["n_states"] == 2 * n + 2
+
+
+def test_pi_loop_gains_and_bounded_real_bound() -> None:
+    """References: an independent dense evaluation of C(jωI − A)⁻¹B on a log grid (the
+    sweep's H∞ is at least its maximum, and close); the integrator makes the DC gain
+    C(−A)⁻¹B exactly 0 for both outputs; the verified bounded-real γ sits above H∞."""
+    from continuum_ctrl.analysis.gains import channel_operator, hinf_norm
+    from continuum_ctrl.analysis.lmi import bounded_real_certificate
+
+    net = _scenario(PI_KEYS).network
+    n = 8
+    for ch in net.channels:
+        op = channel_operator(net, n, ch)
+        a, b, c = op.A.toarray(), op.B, op.C.toarray()
+        dc = c @ np.linalg.solve(-a, b)
+        assert np.abs(dc).max() < 1e-12
+        grid = np.logspace(-4, 3, 400)
+        dense = max(
+            np.linalg.norm(c @ np.linalg.solve(1j * w * np.eye(a.shape[0]) - a, b), 2)
+            for w in grid
+        )
+        g = hinf_norm(net, n, channel=ch)
+        assert dense * (1 - 1e-12) <= g.hinf <= dense * (1 + 1e-3)
+        cert = bounded_real_certificate(net, n, channel=ch)
+        assert cert.verified and cert.value is not None and cert.value >= g.hinf
+
+
+def test_pi_closed_loop_plant_names_the_integrator_states() -> None:
+    from continuum_ctrl.plant import closed_loop, interconnected_closed_loop
+
+    net = _scenario(PI_KEYS).network
+    sys = closed_loop(net, 5)
+    assert sys.state_labels[-2:] == ("xi[0]", "xi[1]") and sys.A.shape == (12, 12)
+    with refused(ParameterError, "`interconnected_closed_loop`", "`closed_loop`"):
+        interconnected_closed_loop(net, 5)
+
+
+BS_KEYS = {"law": "backstepping", "damping": C}
+BS_NET = {"reaction": [LAM, LAM]}
+RENDEZVOUS = {"coefficients": [[0.0, 0.0], [0.0, 0.0]]}
+
+
+def test_backstepping_certified_decay_rate_converges_to_the_designed_one() -> None:
+    """Acceptance (issue 7): λ = 0.2 > dπ²/4 (open loop unstable, Neumann leader). The
+    certified rate is the α that P proves, P solving (A + α₀I)ᵀP + P(A + α₀I) = −I for
+    α₀ = (1 − 10⁻⁶)·(spectral rate), checked by lmi.verify_decay_rate with its rounding
+    margin. Reference: the designed rate c + dπ²/4 of the target system, approached at
+    second order in h (observed orders log₂(e_N/e_2N) within 0.05 of 2); soundness: the
+    certified rate never exceeds the chain's spectral rate."""
+    from continuum_ctrl.analysis.lmi import lyapunov_equation_certificate
+    from continuum_ctrl.analysis.spectrum import closed_loop_spectrum
+
+    net = _scenario(BS_KEYS, network=BS_NET, formation=RENDEZVOUS).network
+    designed = C + D * np.pi**2 / 4
+    assert net.leader_law.designed_decay_rate == pytest.approx(designed, rel=1e-15)
+    errors = []
+    for n in (10, 20, 40, 80):
+        base = net.operators(n).base
+        assert np.linalg.eigvals(base.A.toarray()).real.max() > LAM - D * np.pi**2 / 4 - 1e-3
+        spec = closed_loop_spectrum(net, n)
+        cert = lyapunov_equation_certificate(net, n, target=spec.decay_rate * (1 - 1e-6))
+        assert cert.verified and cert.value is not None and cert.kind == "decay_rate"
+        assert spec.decay_rate * (1 - 1e-6) <= cert.value <= spec.decay_rate
+        errors.append(abs(cert.value - designed))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    np.testing.assert_allclose(orders, 2.0, atol=0.05)
+
+
+def test_backstepping_scenario_certificate_and_report_rows() -> None:
+    """The certificate at N = 20 (> the dense-LMI size): stability and decay rate from the
+    Lyapunov equation, bounded-real LMIs skipped with the reason; the JSON carries the law,
+    its designed rate (c + dπ²/4) and the verified rate; the report's model section shows
+    them. The PDE eigenvalues are the target's, −c − d((2n − 1)π/2)²."""
+    from continuum_ctrl.report import Report
+
+    sc = _scenario(
+        BS_KEYS,
+        network={**BS_NET, "n_agents": 20},
+        formation=RENDEZVOUS,
+        disturbance={"kind": "none"},
+    )
+    cert = sc.certify()
+    data = cert.to_dict()
+    assert cert.certified_stable and "Lyapunov equation" in cert.stability.method
+    law = data["leader_law"]
+    assert law["law"] == "backstepping"
+    assert law["designed_decay_rate"] == pytest.approx(C + D * np.pi**2 / 4, rel=1e-15)
+    assert abs(law["certified_decay_rate"] - law["designed_decay_rate"]) < 2e-3  # O(h²)
+    assert law["certified_decay_rate"] <= cert.spectrum.decay_rate
+    skipped = [c for c in data["lmi"] if c["kind"] == "bounded_real"]
+    assert skipped and all(
+        c["status"] == "inconclusive" and "skipped" in c["reason"] for c in skipped
+    )
+    mu = ((2 * np.arange(1, 4) - 1) * np.pi / 2) ** 2
+    np.testing.assert_allclose(data["spectrum"]["analytic_slowest"][::2][:3], -C - D * mu)
+    rows = dict((r[0], r[1]) for r in Report(data).sections()[0][2])
+    assert rows["leader law"] == "backstepping" and "designed decay rate" in " ".join(rows)
+
+
+def test_explicit_proportional_law_keeps_the_papers_numbers() -> None:
+    """`law = "proportional"` is the paper's law (9): same closed loop, bit for bit."""
+    from continuum_ctrl.scenario import Scenario
+
+    paper = Scenario.from_dict({}).network
+    explicit = _scenario({"law": "proportional"}).network
+    assert explicit.is_paper_case and explicit.leader_law is None
+    np.testing.assert_array_equal(
+        explicit.operators(10).closed_loop_A(explicit.gain).toarray(),
+        paper.operators(10).closed_loop_A(paper.gain).toarray(),
+    )
+
+
+@pytest.mark.parametrize("keys", [PI_KEYS, BS_KEYS])
+def test_law_scenarios_round_trip(keys: dict) -> None:  # type: ignore[type-arg]
+    from continuum_ctrl.scenario import Scenario
+
+    tables = {"network": BS_NET, "formation": RENDEZVOUS} if keys is BS_KEYS else {}
+    sc = _scenario(keys, **tables)
+    again = Scenario.from_dict(sc.to_dict())
+    assert again == sc and again.to_dict()["leader"]["law"] == keys["law"]
+
+
+def _net(network: dict) -> dict:  # type: ignore[type-arg]
+    return {"network": network}
+
+
+@pytest.mark.parametrize(
+    ("leader", "tables", "fragments"),
+    [
+        ({"law": "integral"}, {}, ("`leader.law`", "'pi'")),
+        ({"K_I": [1, 1]}, {}, ("`leader.K_I`", "'pi'")),
+        ({"law": "pi"}, {}, ("`leader.K_I`",)),
+        ({"law": "pi", "K_I": [1, 1], "damping": 0.1}, {}, ("`leader.damping`",)),
+        ({"law": "pi", "K_I": [1, 2, 3]}, {}, ("`leader.K_I`",)),
+        (
+            {"law": "pi", "K_I": [1, 1], "boundary": "dirichlet"},
+            {"disturbance": {"location": "distributed"}},
+            ("`leader.law`", "Dirichlet"),
+        ),
+        ({**BS_KEYS, "boundary": "robin", "robin": [1, 1]}, _net(BS_NET), ("`leader.boundary`",)),
+        ({**BS_KEYS, "K": [1, 1]}, _net(BS_NET), ("`leader.K`",)),
+        ({**BS_KEYS, "damping": -1}, _net(BS_NET), ("`leader.damping`",)),
+        (BS_KEYS, _net({"D": [[0.015, 0.001], [0.001, 0.015]]}), ("`network.D`", "diagonal")),
+        (BS_KEYS, _net({"reaction": [[0.2, 0.1], [0, 0.2]]}), ("`network.reaction`", "diagonal")),
+        (BS_KEYS, _net({"advection": [0.1, 0.1]}), ("`network.advection`",)),
+        (BS_KEYS, _net({"scheme": "spectral"}), ("`network.scheme`",)),
+        (BS_KEYS, {"anchor": {"boundary": "neumann"}}, ("`anchor.boundary`",)),
+    ],
+)
+def test_inconsistent_leader_law_keys_are_refused(leader, tables, fragments) -> None:  # type: ignore[no-untyped-def]
+    """Each message names the scenario key that is inconsistent with the law."""
+    from continuum_ctrl.errors import ScenarioError
+
+    with refused(ScenarioError, *fragments):
+        _scenario(leader, **{"formation": RENDEZVOUS, **tables})

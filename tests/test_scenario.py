@@ -421,7 +421,7 @@ BAD_FILES = [
     ),
     pytest.param(
         "[leader]\ngain = [5, 8]",
-        ("`leader.gain`", "valid keys: ['K', 'boundary', 'robin']"),
+        ("`leader.gain`", "valid keys: ['K', 'K_I', 'boundary', 'damping', 'law', 'robin']"),
         id="leader-gain",
     ),
     pytest.param(

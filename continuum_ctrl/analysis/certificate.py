@@ -22,6 +22,7 @@ from .lmi import (
     bounded_real_certificate,
     decay_rate_certificate,
     lyapunov_certificate,
+    lyapunov_equation_certificate,
 )
 from .paper import (
     Claim,
@@ -93,6 +94,8 @@ class Certificate:
     theorems: list[Claim]
     verdict: str
     simulation: SimulationResult | None = field(default=None, repr=False)
+    comparison: SimulationResult | None = field(default=None, repr=False)
+    """A PI law's scenario simulated under the proportional law (9) with the same K."""
 
     @property
     def certified_stable(self) -> bool:
@@ -132,10 +135,13 @@ class Certificate:
             why = (
                 "not applicable: the paper's conditions concern y_t = D y_θθ with a fixed "
                 "anchor and a Neumann leader; this network is wider (issue 6)"
+                if getattr(net, "leader_law", None) is None
+                else "not applicable: the paper's conditions concern its proportional law (9); "
+                f"this network's leader law is {net.leader_summary['law']!r} (issue 7)"  # type: ignore[attr-defined]
             )
             paper_cond = {**paper_cond, "holds": None, "note": why}
             tight_cond = {**tight_cond, "holds": None, "note": why}
-        return _json_ready(
+        out = _json_ready(
             {
                 "continuum_ctrl_certificate": 1,
                 "verdict": self.verdict,
@@ -162,6 +168,57 @@ class Certificate:
                 "theorems": [c.to_dict() for c in self.theorems],
             }
         )
+        if getattr(net, "leader_law", None) is not None:  # absent for the paper's law (9)
+            out["leader_law"] = _json_ready(self.leader_law_summary())
+        return out
+
+    def leader_law_summary(self) -> dict[str, Any]:
+        """The leader law, its gains, and the decay rate designed next to the certified one.
+
+        ``certified_decay_rate`` is the value the verified decay-rate certificate's P
+        proves (with its rounding margin), never a solver's raw value; None if unverified.
+        """
+        out: dict[str, Any] = dict(self.scenario.network.leader_summary)  # type: ignore[attr-defined]
+        decay = next((c for c in self.lmis if c.kind == "decay_rate"), None)
+        verified = decay is not None and decay.verified
+        out["certified_decay_rate"] = decay.value if verified and decay is not None else None
+        out["certified_decay_rate_method"] = (
+            None
+            if decay is None
+            else f"{decay.structure} P ({decay.solver}), verified: {decay.reason}"
+            if verified
+            else f"not verified: {decay.reason}"
+        )
+        out["chain_decay_rate"] = self.spectrum.decay_rate
+        out["scope"] = f"chain of N = {self.scenario.n_agents} agents"
+        limit = self.scenario.disturbance.limit()
+        if limit is not None and np.any(limit) and self.spectrum.stable:
+            net, n = self.scenario.network, self.scenario.n_agents
+            k = net.gain
+            prop = net.replace(leader_law=None)  # type: ignore[attr-defined]
+            prop_stable = closed_loop_spectrum(prop, n).stable
+            out["constant_disturbance"] = {
+                "w_limit": np.asarray(limit).tolist(),
+                "steady_formation_error": _steady_formation_error(net, n, limit),
+                "steady_formation_error_proportional": _steady_formation_error(prop, n, limit)
+                if prop_stable
+                else None,
+                "proportional_offset_pde": float(
+                    np.linalg.norm(np.linalg.solve(np.eye(2) + k, limit)) / np.sqrt(3.0)
+                )
+                if prop_stable
+                else None,
+                "final_formation_error": None
+                if self.simulation is None
+                else float(self.simulation.formation_error[-1]),
+                "final_formation_error_proportional": None
+                if self.comparison is None
+                else float(self.comparison.formation_error[-1]),
+                "note": "steady: ‖C_z(−A)⁻¹B_w w̄‖ of the chain (linear solve); proportional: "
+                "the law (9) with the same K, whose PDE offset is ‖θ(I + K)⁻¹w̄‖ = "
+                "|(I + K)⁻¹w̄|/√3; final: simulated ‖y(T)‖",
+            }
+        return out
 
 
 def _analytic_status(x: float | None) -> str:
@@ -231,7 +288,13 @@ def certify(
     """
     net, n = scenario.network, scenario.n_agents
     channels = net.channels
+    law = getattr(net, "leader_law", None)
+    comparison: SimulationResult | None = None
     struct = _structure(structure, n)
+    if law is not None and struct == "block-diagonal":
+        # one 2 × 2 block per agent is the paper chain's structure; a PI loop's ξ or the
+        # backstepping law's full-state feedback have no place in it
+        struct = "dense" if n <= DENSE_LMI_MAX_AGENTS else "lyapunov-equation"
     spectrum = closed_loop_spectrum(net, n)
     pc = paper_condition(net)
     tc = tight_condition(net, n) if n <= DENSE_CHECK_MAX_AGENTS else tight_condition(net, 2)
@@ -268,6 +331,20 @@ def certify(
         lyap = _skipped("lyapunov", None, struct, n, why)
         lmis.append(lyap)
         bounds = dict.fromkeys(channels)
+    elif struct == "lyapunov-equation":
+        lyap = lyapunov_equation_certificate(net, n)
+        lmis.append(lyap)
+        target = spectrum.decay_rate * (1.0 - 1e-6)
+        lmis.append(lyapunov_equation_certificate(net, n, target=target))
+        why = (
+            f"skipped: the dense bounded-real LMI is solved up to N = {DENSE_LMI_MAX_AGENTS} "
+            "for a leader law with its own states or full-state feedback, and the "
+            "block-diagonal P assumes the paper's chain; the H∞ value is the frequency sweep"
+        )
+        for ch in channels:
+            cert = _skipped("bounded_real", ch, struct, n, why)
+            lmis.append(cert)
+            bounds[ch] = cert
     else:
         lyap = lyapunov_certificate(net, n, structure=struct, solver=solver)
         lmis.append(lyap)
@@ -307,9 +384,32 @@ def certify(
         pbounds = _general_bounds(gains, bounds)
         sim = None
         theorems = [_decay_claim(spectrum)]
+        if law is not None:
+            # simulated when the target x̄ is an equilibrium of the network (else the error
+            # coordinates do not apply and simulate() refuses it)
+            held = net.equilibrium_residual() <= 1e-12 * max(  # type: ignore[attr-defined]
+                1.0, float(np.abs(net.formation.coefficients).max())
+            )
+            sim = scenario.simulate() if simulate and spectrum.stable and held else None
+            rejection = _rejection_claim(scenario, spectrum, sim)
+            if rejection is not None:
+                theorems.append(rejection)
+                comparison = _proportional_twin(scenario) if sim is not None else None
     verdict = _verdict(scenario, spectrum, pc, tc, stability, gains, bounds, theorems)
     return Certificate(
-        scenario, spectrum, pc, tc, stability, gains, bounds, lmis, pbounds, theorems, verdict, sim
+        scenario,
+        spectrum,
+        pc,
+        tc,
+        stability,
+        gains,
+        bounds,
+        lmis,
+        pbounds,
+        theorems,
+        verdict,
+        sim,
+        comparison,
     )
 
 
@@ -320,6 +420,15 @@ def _stability(
         status = "failed" if spec.unstable else "inconclusive"  # zero within rounding
         return StabilityCertificate(
             status, "spectrum", None, lyap.reason, n, growth_rate=-spec.decay_rate
+        )
+    if lyap.verified and lyap.structure == "lyapunov-equation":
+        return StabilityCertificate(
+            "verified",
+            f"Lyapunov equation AᵀP + PA = −I ({lyap.solver}, no LMI solver), P re-verified "
+            "by eigenvalues with a rounding margin",
+            lyap.margin,
+            lyap.reason,
+            n,
         )
     if lyap.verified:
         return StabilityCertificate(
@@ -372,6 +481,70 @@ def _decay_claim(spec: SpectrumResult) -> Claim:
             if spec.analytic_decay_rate is None
             else f"; PDE (closed form): {-spec.analytic_decay_rate:.6g}"
         ),
+    )
+
+
+REJECTION_RTOL = 1e-9
+"""A steady formation error below this fraction of ‖w̄‖ counts as zero (rounding of the
+linear solve; the PI loop's exact steady error is 0)."""
+
+
+def _steady_formation_error(net: Any, n: int, wbar: Any) -> float:
+    """‖z_∞‖ = ‖C_z (−A)⁻¹ B_w w̄‖ of the closed-loop chain (a linear solve; A stable)."""
+    ops = net.operators(n)
+    a = ops.closed_loop_A(net.gain).toarray()
+    x = np.linalg.solve(-a, np.asarray(ops.B_w) @ np.asarray(wbar, dtype=float))
+    return float(np.linalg.norm(ops.C_z @ x))
+
+
+def _proportional_twin(scenario: Scenario) -> SimulationResult | None:
+    """The PI scenario simulated under the proportional law (9) with the same K (None for
+    other laws, or when that loop is not stable)."""
+    from ..leaders import PILeader
+
+    net = scenario.network
+    if not isinstance(getattr(net, "leader_law", None), PILeader):
+        return None
+    prop = net.replace(leader_law=None)  # type: ignore[attr-defined]
+    if not closed_loop_spectrum(prop, scenario.n_agents).stable:
+        return None
+    return scenario.with_changes(network=prop).simulate()
+
+
+def _rejection_claim(
+    scenario: Scenario, spec: SpectrumResult, sim: SimulationResult | None
+) -> Claim | None:
+    """Constant-limit w: does the leader law drive the formation error to zero? Next to the
+    proportional law (9) with the same K, whose chain settles on y = θ(I + K)⁻¹w̄."""
+    from ..leaders import PILeader
+
+    net, n = scenario.network, scenario.n_agents
+    limit = scenario.disturbance.limit()
+    if limit is None or not np.any(limit) or not spec.stable:
+        return None
+    wbar = np.asarray(limit, dtype=float)
+    steady = _steady_formation_error(net, n, wbar)
+    holds = steady <= REJECTION_RTOL * float(np.linalg.norm(wbar))
+    evidence = (
+        f"w → w̄ = {wbar.tolist()}: the closed-loop chain's equilibrium (linear solve, "
+        f"N = {n}) has ‖y_∞‖ = {steady:.3g}"
+    )
+    if sim is not None:
+        evidence += f"; simulated ‖y(T = {sim.time[-1]:g})‖ = {sim.formation_error[-1]:.3g}"
+    law = net.leader_law  # type: ignore[attr-defined]
+    if isinstance(law, PILeader):
+        prop = net.replace(leader_law=None)  # type: ignore[attr-defined]
+        if closed_loop_spectrum(prop, n).stable:
+            offset = _steady_formation_error(prop, n, wbar)
+            evidence += (
+                f"; the proportional law (9) with the same K leaves ‖y_∞‖ = {offset:.6g} "
+                f"(y = θ(I + K)⁻¹w̄)"
+            )
+    return Claim(
+        f"constant disturbance: the {net.leader_summary['law']} leader drives the formation "  # type: ignore[attr-defined]
+        "error to zero",
+        bool(holds),
+        evidence,
     )
 
 
@@ -586,13 +759,15 @@ def _verdict(
             f"but the system is certified stable by a {stab.method.split(', re-verified')[0]}."
         )
     if spec.analytic_decay_rate is not None:
+        known = [ch for ch in gains if gains[ch].analytic is not None]
         parts.append(
             f"Continuum limit (a PDE statement, not certified): decay rate "
-            f"{spec.analytic_decay_rate:.6g}; analytic gains "
-            + ", ".join(
-                f"{ch} = {_fmt(gains[ch].analytic)}"
-                for ch in gains
-                if gains[ch].analytic is not None
+            f"{spec.analytic_decay_rate:.6g}"
+            + (
+                "; analytic gains "
+                + ", ".join(f"{ch} = {_fmt(gains[ch].analytic)}" for ch in known)
+                if known
+                else ""
             )
             + "."
         )
