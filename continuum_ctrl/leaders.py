@@ -318,7 +318,10 @@ class LawOperators:
                 f"`leader.K` = {k.tolist()} is not used by the backstepping law (its gains "
                 "are the kernel's); leave K out"
             )
-        return sp.csr_matrix(self.law.closed_loop(b.A, b.B, b.theta, b.weights))
+        # A + B F, kept sparse: B F has only the leader's two (full) rows, so large chains
+        # cost O(N) memory (BacksteppingLeader.closed_loop is the dense form of the same sum)
+        f = sp.csr_matrix(self.law.feedback_matrix(b.theta, b.weights))
+        return (sp.csr_matrix(b.A) + sp.csr_matrix(np.asarray(b.B)) @ f).tocsr()
 
     def _rows(self, m: Any) -> FloatArray:
         a = np.asarray(m, dtype=float)

@@ -318,3 +318,20 @@ def test_inconsistent_leader_law_keys_are_refused(leader, tables, fragments) -> 
 
     with refused(ScenarioError, *fragments):
         _scenario(leader, **{"formation": RENDEZVOUS, **tables})
+
+
+def test_law_operators_backstepping_loop_is_the_dense_law_and_stays_sparse() -> None:
+    """Independent computation: LawOperators' sparse A + B F equals
+    BacksteppingLeader.closed_loop (dense) on the same operators; only the leader's two rows
+    of B F are non-zero, so the stored entries grow like N."""
+    from continuum_ctrl.scenario import Scenario
+
+    net = Scenario.from_dict(
+        {"leader": BS_KEYS, "network": BS_NET, "formation": RENDEZVOUS}
+    ).network
+    for n in (10, 40):
+        ops = net.operators(n)
+        a = ops.closed_loop_A(net.gain)
+        dense = net.leader_law.closed_loop(ops.base.A, ops.base.B, ops.theta, ops.weights)
+        np.testing.assert_allclose(a.toarray(), dense, rtol=0, atol=1e-15 * abs(dense).max())
+        assert a.nnz <= ops.base.A.nnz + 2 * 2 * n
