@@ -119,3 +119,22 @@ def test_certify_example_scenarios(
         exit_status
     )
     assert phrase in json.loads(target.read_text())["verdict"]
+
+
+def test_leader_laws_script(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``examples/leader_laws.py`` writes both figures; its backstepping table is the
+    certified decay rate (verified P) against N = 10..80, converging to the designed
+    c + dπ²/4 at second order (reference: the target system's slowest eigenvalue), and the
+    open loop grows at λ − dπ²/4 up to O(h²) (Neumann leader, u = 0)."""
+    module = _load_script("leader_laws.py")
+    assert module.main(["--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "backstepping_decay.png",
+        "pi_vs_proportional.png",
+    ]
+    assert "PI" in capsys.readouterr().out
+    rows = module.backstepping_table((10, 20, 40, 80))
+    designed = 0.1 + 0.015 * np.pi**2 / 4
+    err = np.array([abs(r["certified"] - designed) for r in rows])
+    np.testing.assert_allclose(np.log2(err[:-1] / err[1:]), 2.0, atol=0.05)
+    np.testing.assert_allclose([r["growth"] for r in rows], 0.2 - 0.015 * np.pi**2 / 4, rtol=1e-3)
