@@ -38,6 +38,7 @@ from .errors import (
     SimulationError,
 )
 from .formation import FormationDesign, LinearFormation, design_formation
+from .leaders import BacksteppingLeader, PILeader
 from .model import FormationNetwork, ProportionalLeader
 from .plant import SparseStateSpace, closed_loop, open_loop
 from .scenario import InitialCondition, Scenario
@@ -49,6 +50,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0"
 
 __all__ = [
+    "BacksteppingLeader",
     "Chain",
     "ChainOperators",
     "ConstantDisturbance",
@@ -61,6 +63,7 @@ __all__ = [
     "InitialCondition",
     "LinearFormation",
     "NoDisturbance",
+    "PILeader",
     "PaperDisturbance",
     "ParameterError",
     "ProportionalLeader",

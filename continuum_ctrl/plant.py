@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from .discretize import Chain, Operators
 from .errors import DenseSizeError, ParameterError
-from .leaders import LawOperators
+from .leaders import LawOperators, PILeader
 from .model import FormationNetwork
 
 if TYPE_CHECKING:  # python-control imports matplotlib: load it only when a model is built
@@ -250,9 +250,28 @@ def closed_loop(
 
 
 def leader_law_system(network: FormationNetwork) -> control.StateSpace:
-    """The static leader law (13) u = −K · leader_error as a python-control system."""
+    """The leader law as a python-control system from ``leader_error`` to ``u``: the static
+    law (13) u = −K · leader_error, or the PI law ξ̇ = leader_error, u = −K e − K_I ξ
+    (states ``xi[0], xi[1]``)."""
     import control
 
+    law = getattr(network, "leader_law", None)
+    if isinstance(law, PILeader):
+        return control.ss(
+            np.zeros((2, 2)),
+            np.eye(2),
+            -np.array(law.integral_gain),
+            -np.array(law.gain),
+            inputs=_labels("leader_error", 2),
+            outputs=_labels("u", 2),
+            states=list(law.state_labels),
+            name="leader",
+        )
+    if law is not None:
+        raise ParameterError(
+            f"the {law.to_dict()['law']} law feeds back every agent's error, not the "
+            "leader's: it has no `interconnect` form here; use `closed_loop` (sparse)"
+        )
     return control.ss(
         np.zeros((0, 0)),
         np.zeros((0, 2)),
@@ -280,10 +299,12 @@ def interconnected_closed_loop(
     import control
 
     outputs = default_outputs(network) if outputs is None else outputs
-    if getattr(network, "leader_law", None) is not None:
+    law = getattr(network, "leader_law", None)
+    if law is not None and not isinstance(law, PILeader):
         raise ParameterError(
-            "`interconnected_closed_loop` interconnects the plant with the static law (9); "
-            "for a PI or backstepping leader use `closed_loop` (the augmented loop)"
+            "`interconnected_closed_loop` interconnects the plant with the leader's output "
+            f"feedback; the {law.to_dict()['law']} law feeds back every agent's error: use "
+            "`closed_loop` (sparse, the same loop)"
         )
     leader = getattr(network, "leader_boundary", None)
     if leader is not None and leader.dirichlet:
@@ -303,7 +324,7 @@ def interconnected_closed_loop(
         outlist=wanted,
         inputs=["w[0]", "w[1]"],
         outputs=wanted,
-        states=list(plant_sparse.state_labels),
+        states=list(plant_sparse.state_labels) + list(_law_state_labels(network)),
         name="closed_loop",
     )
     return sys

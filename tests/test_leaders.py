@@ -191,13 +191,23 @@ def test_pi_loop_gains_and_bounded_real_bound() -> None:
 
 
 def test_pi_closed_loop_plant_names_the_integrator_states() -> None:
+    """Independent computation: python-control's ``interconnect`` of the open-loop chain
+    with the PI controller (ξ̇ = e, u = −K e − K_I ξ) gives the same matrices as the sparse
+    augmented loop [[A − B K C_L, −B K_I], [C_L, 0]]; backstepping (full-state feedback) has
+    no such form and is refused."""
     from continuum_ctrl.plant import closed_loop, interconnected_closed_loop
 
     net = _scenario(PI_KEYS).network
     sys = closed_loop(net, 5)
     assert sys.state_labels[-2:] == ("xi[0]", "xi[1]") and sys.A.shape == (12, 12)
+    ic = interconnected_closed_loop(net, 5)
+    assert list(ic.state_labels) == list(sys.state_labels)
+    np.testing.assert_allclose(ic.A, sys.A.toarray(), rtol=1e-14, atol=1e-12)
+    np.testing.assert_allclose(ic.B, sys.B, rtol=1e-14, atol=1e-12)
+    np.testing.assert_allclose(ic.C, sys.C.toarray(), rtol=1e-14, atol=1e-14)
+    bs = _scenario(BS_KEYS, network=BS_NET, formation=RENDEZVOUS).network
     with refused(ParameterError, "`interconnected_closed_loop`", "`closed_loop`"):
-        interconnected_closed_loop(net, 5)
+        interconnected_closed_loop(bs, 5)
 
 
 BS_KEYS = {"law": "backstepping", "damping": C}
@@ -335,3 +345,15 @@ def test_law_operators_backstepping_loop_is_the_dense_law_and_stays_sparse() -> 
         dense = net.leader_law.closed_loop(ops.base.A, ops.base.B, ops.theta, ops.weights)
         np.testing.assert_allclose(a.toarray(), dense, rtol=0, atol=1e-15 * abs(dense).max())
         assert a.nnz <= ops.base.A.nnz + 2 * 2 * n
+
+
+def test_block_diagonal_structure_is_refused_for_the_pi_loop() -> None:
+    """One 2 × 2 block per agent has no place for ξ: refused naming `structure`, both in
+    certify and in the LMI itself."""
+    from continuum_ctrl.analysis.lmi import lyapunov_certificate
+
+    sc = _scenario(PI_KEYS)
+    with refused(ParameterError, "`structure`", "'dense'"):
+        sc.certify(structure="block-diagonal", simulate=False)
+    with refused(ParameterError, "`structure`", "'dense'"):
+        lyapunov_certificate(sc.network, 5, structure="block-diagonal")

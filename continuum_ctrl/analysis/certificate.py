@@ -203,10 +203,10 @@ class Certificate:
                 "steady_formation_error_proportional": _steady_formation_error(prop, n, limit)
                 if prop_stable
                 else None,
-                "proportional_offset_pde": float(
+                "proportional_offset_pde": float(  # the paper's case only (DESIGN §2)
                     np.linalg.norm(np.linalg.solve(np.eye(2) + k, limit)) / np.sqrt(3.0)
                 )
-                if prop_stable
+                if prop_stable and prop.is_paper_case
                 else None,
                 "final_formation_error": None
                 if self.simulation is None
@@ -291,6 +291,11 @@ def certify(
     law = getattr(net, "leader_law", None)
     comparison: SimulationResult | None = None
     struct = _structure(structure, n)
+    if law is not None and law.n_extra and structure == "block-diagonal":
+        raise ParameterError(
+            "`structure` = 'block-diagonal' (one 2 × 2 block per agent) has no place for the "
+            f"{net.leader_summary['law']} law's own states; use 'auto' or 'dense'"  # type: ignore[attr-defined]
+        )
     if law is not None and struct == "block-diagonal":
         # one 2 × 2 block per agent is the paper chain's structure; a PI loop's ξ or the
         # backstepping law's full-state feedback have no place in it
@@ -537,8 +542,8 @@ def _rejection_claim(
         if closed_loop_spectrum(prop, n).stable:
             offset = _steady_formation_error(prop, n, wbar)
             evidence += (
-                f"; the proportional law (9) with the same K leaves ‖y_∞‖ = {offset:.6g} "
-                f"(y = θ(I + K)⁻¹w̄)"
+                f"; the proportional law (9) with the same K leaves ‖y_∞‖ = {offset:.6g}"
+                + (" (y = θ(I + K)⁻¹w̄)" if prop.is_paper_case else "")
             )
     return Claim(
         f"constant disturbance: the {net.leader_summary['law']} leader drives the formation "  # type: ignore[attr-defined]
