@@ -320,8 +320,18 @@ class LawOperators:
             )
         # A + B F, kept sparse: B F has only the leader's two (full) rows, so large chains
         # cost O(N) memory (BacksteppingLeader.closed_loop is the dense form of the same sum)
-        f = sp.csr_matrix(self.law.feedback_matrix(b.theta, b.weights))
-        return (sp.csr_matrix(b.A) + sp.csr_matrix(np.asarray(b.B)) @ f).tocsr()
+        bf = np.asarray(b.B) @ self.law.feedback_matrix(b.theta, b.weights)
+        rows, cols = np.nonzero(bf)
+        a = sp.coo_matrix(b.A)
+        # assembled from triplets: tocsr() sums the overlap of A's and B F's entries into a
+        # canonical matrix (sorted, no duplicates), as the banded solvers expect
+        return sp.coo_matrix(
+            (
+                np.concatenate([a.data, bf[rows, cols]]),
+                (np.concatenate([a.row, rows]), np.concatenate([a.col, cols])),
+            ),
+            shape=a.shape,
+        ).tocsr()
 
     def _rows(self, m: Any) -> FloatArray:
         a = np.asarray(m, dtype=float)

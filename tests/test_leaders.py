@@ -357,3 +357,33 @@ def test_block_diagonal_structure_is_refused_for_the_pi_loop() -> None:
         sc.certify(structure="block-diagonal", simulate=False)
     with refused(ParameterError, "`structure`", "'dense'"):
         lyapunov_certificate(sc.network, 5, structure="block-diagonal")
+
+
+def test_backstepping_small_chain_gains_and_bounds() -> None:
+    """N = 10 (the dense-LMI path). References: an independent dense evaluation of
+    C(jωI − A)⁻¹B on a log grid bounds the sweep's H∞ from below (and it is close); the
+    verified bounded-real γ sits above it; the JSON's certified decay rate is a verified one
+    (the Lyapunov-equation P here, the LMI's being inaccurate or not) and ≤ the spectral
+    rate. Regression: the closed loop is canonical CSR (the banded LU reads its triplets)."""
+    from continuum_ctrl.analysis.gains import channel_operator
+
+    sc = _scenario(BS_KEYS, network=BS_NET, formation=RENDEZVOUS)
+    net, n = sc.network, 10
+    assert net.operators(n).closed_loop_A(net.gain).has_canonical_format
+    cert = sc.certify(simulate=False)
+    for ch in net.channels:
+        op = channel_operator(net, n, ch)
+        a, b, c = op.A.toarray(), op.B, op.C.toarray()
+        dense = max(
+            np.linalg.norm(c @ np.linalg.solve(1j * w * np.eye(2 * n) - a, b), 2)
+            for w in np.concatenate([[0.0], np.logspace(-4, 3, 300)])
+        )
+        g = cert.gains[ch]
+        assert dense * (1 - 1e-12) <= g.hinf <= dense * (1 + 1e-3)
+        bound = cert.bounds[ch]
+        assert bound is not None and bound.verified and bound.value is not None
+        assert bound.value >= g.hinf
+    law = cert.to_dict()["leader_law"]
+    assert law["certified_decay_rate"] is not None
+    assert law["certified_decay_rate"] <= cert.spectrum.decay_rate
+    assert "verified" in law["certified_decay_rate_method"]

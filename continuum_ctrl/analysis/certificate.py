@@ -179,7 +179,12 @@ class Certificate:
         proves (with its rounding margin), never a solver's raw value; None if unverified.
         """
         out: dict[str, Any] = dict(self.scenario.network.leader_summary)  # type: ignore[attr-defined]
-        decay = next((c for c in self.lmis if c.kind == "decay_rate"), None)
+        rates = [c for c in self.lmis if c.kind == "decay_rate"]
+        proved = [c for c in rates if c.verified and c.value is not None]
+        # every verified rate is a sound lower bound: report the largest
+        decay = (
+            max(proved, key=lambda c: float(c.value or 0.0)) if proved else next(iter(rates), None)
+        )
         verified = decay is not None and decay.verified
         out["certified_decay_rate"] = decay.value if verified and decay is not None else None
         out["certified_decay_rate_method"] = (
@@ -354,7 +359,12 @@ def certify(
         lyap = lyapunov_certificate(net, n, structure=struct, solver=solver)
         lmis.append(lyap)
         target = spectrum.decay_rate * (1.0 - 1e-3)
-        lmis.append(decay_rate_certificate(net, n, target=target, structure=struct, solver=solver))
+        decay = decay_rate_certificate(net, n, target=target, structure=struct, solver=solver)
+        lmis.append(decay)
+        if law is not None:  # the designed rate is the law's point: also the solver-free P
+            lmis.append(
+                lyapunov_equation_certificate(net, n, target=spectrum.decay_rate * (1 - 1e-6))
+            )
         for ch in channels:
             cert = bounded_real_certificate(net, n, channel=ch, structure=struct, solver=solver)
             if (
