@@ -387,3 +387,14 @@ def test_backstepping_small_chain_gains_and_bounds() -> None:
     assert law["certified_decay_rate"] is not None
     assert law["certified_decay_rate"] <= cert.spectrum.decay_rate
     assert "verified" in law["certified_decay_rate_method"]
+
+
+def test_leader_law_with_a_curve_or_second_leader_is_refused() -> None:
+    """Not combined yet: the curve's chain residual and the second leader's anchor column
+    are written for the proportional loop's operators, not the augmented ones."""
+    from continuum_ctrl.curves import arc
+    from continuum_ctrl.parabolic import ParabolicNetwork
+
+    curve = arc(1.0, 2.0)
+    with refused(ParameterError, "`leader.law`", "curved formation"):
+        ParabolicNetwork(curve.diffusion, [8.0, 8.0], curve, leader_law=PILeader([8, 8], [1, 1]))
