@@ -74,6 +74,26 @@ def test_backstepping_stabilises_and_reaches_the_designed_decay_at_second_order(
     assert errors[-1] < 2e-5
 
 
+@pytest.mark.parametrize("lam", [0.0, LAM])
+def test_backstepping_assigns_a_decay_rate_beyond_the_proportional_ceiling(lam: float) -> None:
+    """The proportional law's decay rate is dμ₁(k)² − λ < dπ² − λ for every k (μ₁ < π,
+    tan μ = −μ/k); with damping c = 0.3 the backstepping target decays at c + dπ²/4 =
+    0.337 > dπ² = 0.148, on the reaction-free chain and on the unstable λ = 0.2 one alike.
+    Reference: the designed rate, approached at second order in h (N = 50 → 100: the error
+    falls by 4; at N = 100 it is 1.6e-4 relative for λ = 0, 3.6e-4 for λ = 0.2)."""
+    law = BacksteppingLeader([D, D], [lam, lam], 0.3)
+    assert law.designed_decay_rate > D * np.pi**2
+    errors = []
+    for n in (50, 100):
+        ops = ParabolicChainOperators(n, np.diag([D, D]), reaction=[lam, lam])
+        a = law.closed_loop(ops.A, ops.B, ops.theta, ops.weights)
+        rate = -np.linalg.eigvals(a).real.max()
+        assert rate > D * np.pi**2
+        errors.append(abs(rate - law.designed_decay_rate))
+    assert np.log2(errors[0] / errors[1]) == pytest.approx(2.0, abs=0.05)
+    assert errors[1] < 5e-4 * law.designed_decay_rate
+
+
 def test_backstepping_beats_every_proportional_gain_here() -> None:
     """The proportional law's closed loop has decay dμ₁(k)² − λ < dπ² − λ < 0 for every
     k ≥ 0 when λ > dπ²: even k = 10⁴ leaves the chain unstable."""
