@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from .leaders import LawOperators
     from .spectral import SpectralOperators
 
-__all__ = ["Chain", "ChainOperators", "Operators", "ParabolicChainOperators"]
+__all__ = ["Chain", "ChainOperators", "EndsOperators", "Operators", "ParabolicChainOperators"]
 
 FloatArray = NDArray[np.float64]
 
@@ -233,7 +233,89 @@ def _integral_matrix(
 
 
 @dataclass(frozen=True, eq=False)
-class ParabolicChainOperators:
+class EndsOperators:
+    """What the general schemes share: the grid's size, the PDE's coefficients, the two
+    ends and the disturbance's place; the node layout (a Dirichlet end is not a state)
+    and the axis-major state ↔ node-values maps. :class:`ParabolicChainOperators` and
+    :class:`~continuum_ctrl.spectral.SpectralOperators` add the discretisation itself.
+    """
+
+    chain: Chain
+    diffusion: FloatArray
+    advection: FloatArray
+    reaction: FloatArray
+    anchor: Boundary
+    leader: Boundary
+    disturbance_location: str
+    disturbance_profile: Profile
+
+    def _set_common(
+        self,
+        chain: Chain | int,
+        diffusion: ArrayLike,
+        advection: ArrayLike,
+        reaction: ArrayLike,
+        anchor: Boundary | None,
+        leader: Boundary | None,
+        disturbance_location: str,
+        disturbance_profile: Profile | None,
+    ) -> tuple[Chain, Boundary, Profile]:
+        """Validate and store the shared fields; return (chain, leader, profile)."""
+        if not isinstance(chain, Chain):
+            chain = Chain(chain)
+        anchor = Boundary("dirichlet") if anchor is None else anchor
+        leader = Boundary("neumann") if leader is None else leader
+        profile = Profile("constant") if disturbance_profile is None else disturbance_profile
+        if disturbance_location not in ("leader", "distributed"):
+            raise ParameterError(
+                "`disturbance_location` must be 'leader' or 'distributed', "
+                f"got {disturbance_location!r}"
+            )
+        if disturbance_location == "leader" and leader.dirichlet:
+            raise ParameterError(
+                "`disturbance_location` = 'leader' is a flux disturbance (Neumann/Robin leader "
+                "only), but the leader end is Dirichlet"
+            )
+        object.__setattr__(self, "chain", chain)
+        object.__setattr__(self, "diffusion", frozen_array(as_spd_matrix2("diffusion", diffusion)))
+        object.__setattr__(self, "advection", frozen_array(as_matrix2("advection", advection)))
+        object.__setattr__(self, "reaction", frozen_array(as_matrix2("reaction", reaction)))
+        object.__setattr__(self, "anchor", anchor)
+        object.__setattr__(self, "leader", leader)
+        object.__setattr__(self, "disturbance_location", disturbance_location)
+        object.__setattr__(self, "disturbance_profile", profile)
+        return chain, leader, profile
+
+    @cached_property
+    def nodes(self) -> NDArray[np.intp]:
+        """Grid indices j of the state nodes (Dirichlet ends excluded)."""
+        n = self.chain.n_agents
+        first = 1 if self.anchor.dirichlet else 0
+        last = n - 1 if self.leader.dirichlet else n
+        return np.arange(first, last + 1)
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.nodes.size)
+
+    @property
+    def n_states(self) -> int:
+        return 2 * self.n_nodes
+
+    def split(self, state: ArrayLike) -> FloatArray:
+        """Axis-major state(s) (..., 2m) → node values (..., m, 2)."""
+        s = np.asarray(state)
+        m = self.n_nodes
+        return np.swapaxes(s.reshape((*s.shape[:-1], 2, m)), -1, -2)
+
+    def join(self, agents: ArrayLike) -> FloatArray:
+        """Node values (..., m, 2) → axis-major state(s) (..., 2m)."""
+        a = np.asarray(agents, dtype=float)
+        return np.swapaxes(a, -1, -2).reshape((*a.shape[:-2], 2 * self.n_nodes))
+
+
+@dataclass(frozen=True, eq=False)
+class ParabolicChainOperators(EndsOperators):
     r"""Chain operators of the general parabolic class (issue 6), second order at every end.
 
     The PDE in error coordinates is
@@ -281,15 +363,6 @@ class ParabolicChainOperators:
         b(θ) for a distributed disturbance.
     """
 
-    chain: Chain
-    diffusion: FloatArray
-    advection: FloatArray
-    reaction: FloatArray
-    anchor: Boundary
-    leader: Boundary
-    disturbance_location: str
-    disturbance_profile: Profile
-
     def __init__(
         self,
         chain: Chain | int,
@@ -302,49 +375,20 @@ class ParabolicChainOperators:
         disturbance_location: str = "leader",
         disturbance_profile: Profile | None = None,
     ) -> None:
-        if not isinstance(chain, Chain):
-            chain = Chain(chain)
-        anchor = Boundary("dirichlet") if anchor is None else anchor
-        leader = Boundary("neumann") if leader is None else leader
-        profile = Profile("constant") if disturbance_profile is None else disturbance_profile
-        if disturbance_location not in ("leader", "distributed"):
-            raise ParameterError(
-                "`disturbance_location` must be 'leader' or 'distributed', "
-                f"got {disturbance_location!r}"
-            )
-        if disturbance_location == "leader" and leader.dirichlet:
-            raise ParameterError(
-                "`disturbance_location` = 'leader' is a flux disturbance (Neumann/Robin leader "
-                "only), but the leader end is Dirichlet"
-            )
+        chain, _, profile = self._set_common(
+            chain,
+            diffusion,
+            advection,
+            reaction,
+            anchor,
+            leader,
+            disturbance_location,
+            disturbance_profile,
+        )
         if disturbance_location == "distributed":
             profile.check_grid(chain.n_agents, "disturbance.profile")
-        object.__setattr__(self, "chain", chain)
-        object.__setattr__(self, "diffusion", frozen_array(as_spd_matrix2("diffusion", diffusion)))
-        object.__setattr__(self, "advection", frozen_array(as_matrix2("advection", advection)))
-        object.__setattr__(self, "reaction", frozen_array(as_matrix2("reaction", reaction)))
-        object.__setattr__(self, "anchor", anchor)
-        object.__setattr__(self, "leader", leader)
-        object.__setattr__(self, "disturbance_location", disturbance_location)
-        object.__setattr__(self, "disturbance_profile", profile)
 
     # -- grid ------------------------------------------------------------------------
-    @cached_property
-    def nodes(self) -> NDArray[np.intp]:
-        """Grid indices j of the state nodes (Dirichlet ends excluded)."""
-        n = self.chain.n_agents
-        first = 1 if self.anchor.dirichlet else 0
-        last = n - 1 if self.leader.dirichlet else n
-        return np.arange(first, last + 1)
-
-    @property
-    def n_nodes(self) -> int:
-        return int(self.nodes.size)
-
-    @property
-    def n_states(self) -> int:
-        return 2 * self.n_nodes
-
     @cached_property
     def theta(self) -> FloatArray:
         return frozen_array(self.nodes * self.chain.h)
@@ -484,16 +528,6 @@ class ParabolicChainOperators:
             return self.A
         return (self.A - self._corner(self._flux_gain @ k, self.n_nodes - 1)).tocsr()
 
-    def split(self, state: ArrayLike) -> FloatArray:
-        """Axis-major state(s) (..., 2m) → node values (..., m, 2)."""
-        s = np.asarray(state)
-        m = self.n_nodes
-        return np.swapaxes(s.reshape((*s.shape[:-1], 2, m)), -1, -2)
-
-    def join(self, agents: ArrayLike) -> FloatArray:
-        """Node values (..., m, 2) → axis-major state(s) (..., 2m)."""
-        a = np.asarray(agents, dtype=float)
-        return np.swapaxes(a, -1, -2).reshape((*a.shape[:-2], 2 * self.n_nodes))
 
 
 Operators = Union[ChainOperators, ParabolicChainOperators, "SpectralOperators", "LawOperators"]

@@ -37,8 +37,8 @@ import scipy.sparse as sp
 from numpy.polynomial import legendre as leg
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_int, as_matrix2, as_spd_matrix2, frozen_array
-from .discretize import Chain
+from ._validate import as_int, as_matrix2, frozen_array
+from .discretize import Chain, EndsOperators
 from .errors import ParameterError
 from .terms import Boundary, OutputSpec, Profile
 
@@ -72,22 +72,13 @@ def lgl_nodes(degree: int) -> tuple[FloatArray, FloatArray, FloatArray]:
 
 
 @dataclass(frozen=True, eq=False)
-class SpectralOperators:
+class SpectralOperators(EndsOperators):
     r"""Operators of the spectral scheme with the interface of the chain's operators.
 
     ``chain.n_agents`` is the polynomial degree N (N + 1 LGL points); see the module
     docstring for the scheme. Parameters as for
     :class:`~continuum_ctrl.discretize.ParabolicChainOperators`.
     """
-
-    chain: Chain
-    diffusion: FloatArray
-    advection: FloatArray
-    reaction: FloatArray
-    anchor: Boundary
-    leader: Boundary
-    disturbance_location: str
-    disturbance_profile: Profile
 
     def __init__(
         self,
@@ -108,48 +99,28 @@ class SpectralOperators:
                 f"`n_agents` = {chain.n_agents} is the polynomial degree of the spectral "
                 f"scheme; use at most {MAX_DEGREE} (it converges spectrally: 10–30 suffice)"
             )
-        anchor = Boundary("dirichlet") if anchor is None else anchor
-        leader = Boundary("neumann") if leader is None else leader
-        profile = Profile("constant") if disturbance_profile is None else disturbance_profile
-        if disturbance_location == "leader" and leader.dirichlet:
-            raise ParameterError(
-                "`disturbance_location` = 'leader' is a flux disturbance (Neumann/Robin leader "
-                "only), but the leader end is Dirichlet"
-            )
-        if disturbance_location == "distributed" and profile.kind == "samples":
+        if disturbance_location == "distributed" and (
+            disturbance_profile is not None and disturbance_profile.kind == "samples"
+        ):
             raise ParameterError(
                 "`disturbance.profile` samples sit on the chain's grid θ_j = j/N; the spectral "
                 "scheme needs 'constant', 'theta' or a number"
             )
-        object.__setattr__(self, "chain", chain)
-        object.__setattr__(self, "diffusion", frozen_array(as_spd_matrix2("diffusion", diffusion)))
-        object.__setattr__(self, "advection", frozen_array(as_matrix2("advection", advection)))
-        object.__setattr__(self, "reaction", frozen_array(as_matrix2("reaction", reaction)))
-        object.__setattr__(self, "anchor", anchor)
-        object.__setattr__(self, "leader", leader)
-        object.__setattr__(self, "disturbance_location", disturbance_location)
-        object.__setattr__(self, "disturbance_profile", profile)
+        self._set_common(
+            chain,
+            diffusion,
+            advection,
+            reaction,
+            anchor,
+            leader,
+            disturbance_location,
+            disturbance_profile,
+        )
 
     # -- grid ------------------------------------------------------------------------
     @cached_property
     def _lgl(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         return lgl_nodes(self.chain.n_agents)
-
-    @cached_property
-    def nodes(self) -> NDArray[np.intp]:
-        """Indices j of the LGL points that are states (Dirichlet ends excluded)."""
-        n = self.chain.n_agents
-        first = 1 if self.anchor.dirichlet else 0
-        last = n - 1 if self.leader.dirichlet else n
-        return np.arange(first, last + 1)
-
-    @property
-    def n_nodes(self) -> int:
-        return int(self.nodes.size)
-
-    @property
-    def n_states(self) -> int:
-        return 2 * self.n_nodes
 
     @cached_property
     def theta(self) -> FloatArray:
@@ -270,11 +241,3 @@ class SpectralOperators:
             return self.A
         return sp.csr_matrix(self.A - self._corner(self.diffusion @ k, self.chain.n_agents))
 
-    def split(self, state: ArrayLike) -> FloatArray:
-        s = np.asarray(state)
-        m = self.n_nodes
-        return np.swapaxes(s.reshape((*s.shape[:-1], 2, m)), -1, -2)
-
-    def join(self, agents: ArrayLike) -> FloatArray:
-        a = np.asarray(agents, dtype=float)
-        return np.swapaxes(a, -1, -2).reshape((*a.shape[:-2], 2 * self.n_nodes))
