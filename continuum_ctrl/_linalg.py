@@ -42,7 +42,12 @@ class ShiftedSolverFactory:
     """
 
     def __init__(self, A: sp.spmatrix) -> None:
-        a = sp.csr_matrix(A)
+        # a private canonical copy: the band arrays below reference its data, and scipy
+        # sorts indices / sums duplicates of a CSR in place on many operations (abs(A) did,
+        # which re-paired rows and columns of a non-canonical PI closed loop)
+        a = sp.csr_matrix(A, copy=True)
+        a.sum_duplicates()
+        a.sort_indices()
         n = a.shape[0]
         kl, ku = _bandwidth(a.tocoo())
         perm = np.arange(n, dtype=np.intp)
@@ -70,8 +75,8 @@ class ShiftedSolverFactory:
         elif self.kind == "banded":
             coo = a.tocoo()
             self._rows = kl + ku + coo.row - coo.col
-            self._cols = coo.col
-            self._data = coo.data
+            self._cols = coo.col.copy()
+            self._data = coo.data.copy()
 
     def factor(self, c: complex, *, overwrite_b: bool = False) -> Solve:
         """Return ``solve(b)`` for (c I − A) x = b in the permuted order, b of shape (n,).

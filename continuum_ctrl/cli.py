@@ -427,11 +427,11 @@ def _configure_sweep(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
             name,
             type=_axis_values,
-            default=_axis_values(DEFAULT_K_AXIS),
+            default=None,
             metavar="START:STOP:COUNT|a,b,...",
             help=f"values of the {axis} diagonal leader gain, K = diag(k1, k2) "
-            f"(default {DEFAULT_K_AXIS}); write {name}=-2:10:13 when the value starts "
-            "with a minus sign",
+            f"(default {DEFAULT_K_AXIS}; 0 for a backstepping scenario, which has no K); write "
+            f"{name}=-2:10:13 when the value starts with a minus sign",
         )
     parser.add_argument(
         "--D",
@@ -548,6 +548,13 @@ def _run_sweep(args: argparse.Namespace) -> int:
             except ParameterError as exc:
                 raise ParameterError(f"--D: {exc}") from exc
             diffusions.append(matrix)
+    from .leaders import BacksteppingLeader
+
+    no_k = isinstance(getattr(scenario.network, "leader_law", None), BacksteppingLeader)
+    k_axes = [
+        given if given is not None else ((0.0,) if no_k else _axis_values(DEFAULT_K_AXIS))
+        for given in (args.k1, args.k2)
+    ]
     reactions = None
     if args.reaction:
         reactions = [np.diag(v) if len(v) == 2 else np.reshape(v, (2, 2)) for v in args.reaction]
@@ -556,8 +563,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     with _sweep_executor(args.executor, args.scheduler) as executor:
         result = run_sweep_from_scenario(
             args.scenario,
-            k1=args.k1,
-            k2=args.k2,
+            k1=k_axes[0],
+            k2=k_axes[1],
             out_dir=out,
             executor=executor,
             diffusions=diffusions,

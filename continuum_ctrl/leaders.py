@@ -141,7 +141,10 @@ class PILeader:
             [a - b @ sp.csr_matrix(self.gain) @ c, -b @ sp.csr_matrix(self.integral_gain)]
         )
         bottom = sp.hstack([c, sp.csr_matrix((2, 2))])
-        return sp.vstack([top, bottom]).tocsr()
+        out = sp.vstack([top, bottom]).tocsr()
+        out.sum_duplicates()  # canonical form (sorted indices, no duplicates)
+        out.sort_indices()
+        return out
 
     @staticmethod
     def augment_input(B_w: Any) -> FloatArray:
@@ -224,6 +227,13 @@ class BacksteppingLeader:
         for j, a in enumerate(self.kernel_parameter):
             rows[j] = w * kernel_derivative(th, a)
             rows[j, -1] += -a / 2.0  # k(1, 1)
+        if not np.all(np.isfinite(rows)):
+            a_max = float(np.max(self.kernel_parameter))
+            raise ParameterError(
+                "the backstepping gains overflow float64: the kernel grows like "
+                f"e^√a with a = (λ + c)/d = {a_max:.3g} (√a = {np.sqrt(a_max):.3g} > ~700); "
+                "use a smaller `leader.damping` or `network.reaction`, or a larger `network.D`"
+            )
         return rows
 
     def feedback_matrix(self, theta: ArrayLike, weights: ArrayLike) -> FloatArray:

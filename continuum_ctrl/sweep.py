@@ -104,6 +104,7 @@ METRICS = (
 DEFAULT_METRICS = ("decay_rate", "hinf_leader", "stable")
 _DENSE_SPECTRUM_MAX_STATES = 400
 _LOG_METRICS = ("hinf_leader", "hinf_formation", "gamma_leader", "gamma_formation")
+_NATURAL_METRICS = {"certified_stable", "certified_decay_rate", "gamma_leader", "gamma_formation"}
 
 Matrix2 = tuple[tuple[float, float], tuple[float, float]]
 
@@ -224,7 +225,22 @@ def _network(point: SweepPoint) -> FormationNetwork:
         outputs=t.output_specs,
         scheme=t.scheme,
         anchor_leader=t.anchor_leader,
+        leader_law=_law(t.leader_law, d, k, lam),
     )
+
+
+def _law(
+    law: Any, d: NDArray[np.float64], k: NDArray[np.float64], lam: NDArray[np.float64]
+) -> Any:
+    """The template's leader law at this point's D, K, Λ (None: the paper's law (9))."""
+    from .leaders import BacksteppingLeader, PILeader
+
+    if law is None:
+        return None
+    if isinstance(law, PILeader):
+        return PILeader(k, law.integral_gain)
+    assert isinstance(law, BacksteppingLeader)
+    return BacksteppingLeader(d, lam, law.damping)
 
 
 def _decay_rate(net: FormationNetwork, n: int) -> tuple[float, str]:
@@ -734,6 +750,15 @@ def sweep(
     # a general network keeps its boundary types, advection, disturbance and outputs at
     # every point; only D, K (and Λ) change
     template = None if net.is_paper_case else net
+    from .leaders import BacksteppingLeader
+
+    if isinstance(getattr(net, "leader_law", None), BacksteppingLeader) and gains is not None:
+        zero = _gains(gains, net.gain)[0] == (((0.0, 0.0), (0.0, 0.0)),)
+        if not zero:
+            raise ParameterError(
+                "`gains`: the backstepping law has no K to sweep (its gains are the kernel's); "
+                "sweep `diffusions`, `reactions` or `n_agents` instead"
+            )
     grid, k1, k2 = _gains(gains, net.gain)
     ds = _diffusions(diffusions, net.diffusion)
     default_lam = getattr(net, "reaction", np.zeros((2, 2)))
@@ -741,11 +766,25 @@ def sweep(
     models = [(d, lam) for d in ds for lam in lams]
     ns = _sizes(n_agents, scenario.n_agents)
     wanted = _metrics(metrics)
+    general = template is not None or any(np.any(np.asarray(lam)) for lam in lams)
+    natural = sorted(set(wanted) & _NATURAL_METRICS)
+    if general and natural:
+        raise ParameterError(
+            f"`metrics` {natural} use the paper chain's O(N) natural functional D⁻¹ ⊗ W, "
+            "which does not apply to this scenario (reaction, boundary types, disturbance "
+            "location, outputs, scheme or leader law); use decay_rate, stable, hinf_*"
+        )
+    for d, lam in models:  # refuse axes the scenario cannot take before any work
+        try:
+            _network(SweepPoint(0, d, grid[0], ns[0], wanted, lam, template))
+        except ParameterError as exc:
+            raise ParameterError(
+                f"sweep point D = {np.asarray(d).tolist()}, Λ = {np.asarray(lam).tolist()}: {exc}"
+            ) from exc
     points = [
         SweepPoint(i, d, k, n, wanted, lam, template)
         for i, ((d, lam), n, k) in enumerate((m, n, k) for m in models for n in ns for k in grid)
     ]
-    general = template is not None or any(np.any(np.asarray(lam)) for lam in lams)
     t0 = time.perf_counter()
     records, how = _run(points, executor, chunksize, progress)
     return SweepResult(

@@ -11,6 +11,7 @@ proportional law's θ(I + K)⁻¹w̄ (DESIGN §2).
 from __future__ import annotations
 
 from math import factorial
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -418,3 +419,74 @@ def test_leader_law_with_a_curve_or_second_leader_is_refused() -> None:
     curve = arc(1.0, 2.0)
     with refused(ParameterError, "`leader.law`", "curved formation"):
         ParabolicNetwork(curve.diffusion, [8.0, 8.0], curve, leader_law=PILeader([8, 8], [1, 1]))
+
+
+# -- regressions found in review -----------------------------------------------------------
+def _dense_hinf(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """Independent reference: max σ(C (jωI − A)⁻¹ B) over a dense log grid plus ω = 0."""
+    ws = np.concatenate([[0.0], np.geomspace(1e-4, 1e2, 600)])
+    eye = np.eye(a.shape[0])
+    return max(
+        float(np.linalg.svd(c @ np.linalg.solve(1j * w * eye - a, b), compute_uv=False)[0])
+        for w in ws
+    )
+
+
+def test_pi_gains_with_coupled_integral_gain_match_a_dense_sweep() -> None:
+    """K_I and D non-diagonal: the closed loop's CSR was not canonical and the banded solver
+    paired rows with re-sorted columns (H∞ 7–28× too large; a correct verified γ was then
+    withdrawn as 'below the computed gain'). Reference: a dense frequency sweep; the verified
+    bound must sit above it, and the bounded-real solve must not fail on the zero DC gain
+    of the integrating loop."""
+    from continuum_ctrl import Scenario
+    from continuum_ctrl.analysis.gains import channel_operator, hinf_norm
+    from continuum_ctrl.analysis.lmi import bounded_real_certificate
+    from continuum_ctrl.parabolic import ParabolicNetwork
+
+    d = np.array([[0.02, 0.005], [0.005, 0.01]])
+    net = ParabolicNetwork(
+        d, [5.0, 8.0], leader_law=PILeader([5.0, 8.0], [[0.5, 0.2], [0.1, 1.0]])
+    )
+    for ch in ("w->leader_error", "w->formation_error"):
+        op = channel_operator(net, 10, ch)
+        ref = _dense_hinf(op.A.toarray(), np.asarray(op.B), op.C.toarray())
+        assert hinf_norm(net, 10, channel=ch).hinf == pytest.approx(ref, rel=1e-3)
+        cert = bounded_real_certificate(net, 10, channel=ch)
+        assert cert.verified and cert.value is not None and cert.value >= ref * (1 - 1e-6)
+    assert Scenario(network=net, n_agents=10).certify(simulate=False).certified_stable
+
+
+def test_backstepping_gains_that_overflow_are_refused() -> None:
+    """a = (λ + c)/d = 3e6: the kernel grows like e^√a, beyond float64 (√a > ~710)."""
+    law = BacksteppingLeader([1e-7, 1e-7], [0.2, 0.2], 0.1)
+    with refused(ParameterError, "`leader.damping`", "overflow"):
+        law.chain_gains(np.linspace(0.1, 1.0, 10), np.full(10, 0.1))
+
+
+def test_backstepping_refuses_the_block_diagonal_structure() -> None:
+    from continuum_ctrl import Scenario
+
+    sc = Scenario.from_toml(
+        Path(__file__).resolve().parent.parent / "examples" / "backstepping.toml"
+    )
+    with refused(ParameterError, "`structure`", "block-diagonal"):
+        sc.certify(structure="block-diagonal", simulate=False)
+
+
+def test_sweeps_keep_the_leader_law() -> None:
+    """A sweep point rebuilt from a PI or backstepping scenario keeps its law (it had been
+    dropped, so the paper's loop was swept). Reference: certify's spectrum of the same
+    scenario; the backstepping chain's rate at N = 20 is 0.135678 (test above, → 0.137)."""
+    from continuum_ctrl import Scenario
+    from continuum_ctrl.sweep import sweep
+
+    root = Path(__file__).resolve().parent.parent / "examples"
+    for name in ("pi_leader", "backstepping"):
+        sc = Scenario.from_toml(root / f"{name}.toml")
+        res = sweep(sc, metrics=("decay_rate",), executor="serial")
+        spec = sc.certify(simulate=False).spectrum
+        assert res.records[0]["decay_rate"] == pytest.approx(spec.decay_rate, rel=1e-9), name
+    with refused(ParameterError, "`gains`", "backstepping"):
+        sweep(sc, gains=([1.0], [1.0]), executor="serial")
+    with refused(ParameterError, "`metrics`", "natural functional"):
+        sweep(sc, metrics=("certified_stable",), executor="serial")

@@ -243,3 +243,13 @@ def test_bad_reactions_are_refused() -> None:
         sweep(Scenario(), gains=([1.0], [1.0]), reactions=[[1.0, 2.0, 3.0]], executor="serial")
     with refused(ParameterError, "`reactions`"):
         sweep(Scenario(), gains=([1.0], [1.0]), reactions=[], executor="serial")
+
+
+def test_axes_a_scenario_cannot_take_are_refused_before_any_work() -> None:
+    """An arc is an equilibrium only with its own Λ = α²D (curves.py), so a Λ axis with
+    another value cannot be swept: refused once, naming the key, instead of a map of
+    failed points."""
+    path = Path(__file__).resolve().parent.parent / "examples" / "arc.toml"
+    sc = Scenario.from_toml(path)
+    with refused(ParameterError, "`network.reaction`", "arc"):
+        sweep(sc, gains=([8.0], [8.0]), reactions=[[1.0, 1.0]], executor="serial")

@@ -360,10 +360,11 @@ def certify(
         # the natural functional is the paper chain's; a wider network takes the LMIs
         struct = "block-diagonal"
     skipped: list[dict[str, str]] = []
-    if law is not None and law.n_extra and structure == "block-diagonal":
+    if law is not None and structure == "block-diagonal":
         raise ParameterError(
             "`structure` = 'block-diagonal' (one 2 × 2 block per agent) has no place for the "
-            f"{net.leader_summary['law']} law's own states; use 'auto' or 'dense'"  # type: ignore[attr-defined]
+            f"{net.leader_summary['law']} law (integrator states or full-state feedback); "  # type: ignore[attr-defined]
+            "use 'auto' or 'dense'"
         )
     if law is not None and struct == "block-diagonal":
         # one 2 × 2 block per agent is the paper chain's structure; a PI loop's ξ or the

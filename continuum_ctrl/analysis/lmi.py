@@ -491,7 +491,12 @@ def _dc_scale(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
     except np.linalg.LinAlgError:
         return 1.0
     beta = float(np.linalg.norm(h0, 2)) if np.all(np.isfinite(h0)) else 0.0
-    return beta if beta > 0.0 else 1.0
+    # a channel whose DC gain is zero (an integrator in the loop: PI) computes β as rounding
+    # noise ~1e-17; scaling B by it would wreck the solve, so such a β counts as 0
+    noise = np.sqrt(EPS) * float(np.linalg.norm(c, 2) * np.linalg.norm(b, 2)) / max(
+        float(np.min(np.abs(np.linalg.eigvals(a)))), 1e-300
+    )
+    return beta if beta > noise else 1.0
 
 
 def _symexpr(cp: Any, expr: Any) -> Any:
