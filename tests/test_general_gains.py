@@ -199,7 +199,11 @@ def test_unstable_reaction_is_reported_with_its_growth_rate(tmp_path: Path) -> N
     spec = closed_loop_spectrum(_dd(lam), 10)
     assert stab["growth_rate"] == pytest.approx(-spec.decay_rate, rel=1e-12)
     assert stab["growth_rate"] > 0
-    assert stab["growth_rate"] == pytest.approx(0.1 * D * np.pi**2, rel=0.1)
+    # the Dirichlet–Dirichlet chain's eigenvalues are exact: λ − 4dN² sin²(kπ/2N), so the
+    # growth is λ − 4dN² sin²(π/2N) (→ λ − dπ² = 0.1 dπ² as N → ∞); default N = 10
+    n = 10
+    exact = lam - 4 * D * n**2 * np.sin(np.pi / (2 * n)) ** 2
+    assert stab["growth_rate"] == pytest.approx(exact, rel=1e-9)
     for g in data["gains"].values():
         assert g["status"] == "unbounded" and g["hinf"] is None
         assert g["analytic_status"] == "unbounded"

@@ -10,12 +10,15 @@ proportional law's θ(I + K)⁻¹w̄ (DESIGN §2).
 
 from __future__ import annotations
 
+import os
 from math import factorial
 from pathlib import Path
 
 import numpy as np
 import pytest
 from _refusal import refused
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from continuum_ctrl.discretize import ChainOperators, ParabolicChainOperators
 from continuum_ctrl.errors import ParameterError
@@ -490,3 +493,51 @@ def test_sweeps_keep_the_leader_law() -> None:
         sweep(sc, gains=([1.0], [1.0]), executor="serial")
     with refused(ParameterError, "`metrics`", "natural functional"):
         sweep(sc, metrics=("certified_stable",), executor="serial")
+
+
+# -- soundness of the leader-law certificates (property test) ---------------------------------
+_SLOW = os.environ.get("CONTINUUM_CTRL_SLOW", "") not in ("", "0")
+_LAW_EXAMPLES = int(os.environ.get("CONTINUUM_CTRL_LAW_EXAMPLES", "300" if _SLOW else "8"))
+
+
+@st.composite
+def _pi_cases(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    num = st.floats(-3.0, 10.0, allow_nan=False)
+    k = np.array([[draw(num), draw(st.floats(-2, 2))], [draw(st.floats(-2, 2)), draw(num)]])
+    ki = np.array([[draw(st.floats(-1, 2)) for _ in range(2)] for _ in range(2)])
+    d1, d2 = draw(st.floats(0.005, 0.1)), draw(st.floats(0.005, 0.1))
+    c = draw(st.floats(-0.9, 0.9)) * np.sqrt(d1 * d2)
+    return k, ki, np.array([[d1, c], [c, d2]]), draw(st.integers(3, 6))
+
+
+@settings(max_examples=_LAW_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(case=_pi_cases())
+def test_pi_certificates_are_sound(case: tuple[np.ndarray, np.ndarray, np.ndarray, int]) -> None:
+    """Random K (unstable and non-symmetric included), K_I, SPD D and N: a verified Lyapunov
+    certificate only for a Hurwitz loop, and a verified γ never below the true gain.
+    Reference, built independently with dense numpy from the chain's A, B, C:
+    [[A − B K C, −B K_I], [C, 0]], its eigenvalues and a dense frequency sweep."""
+    from continuum_ctrl.analysis.lmi import bounded_real_certificate, lyapunov_certificate
+    from continuum_ctrl.parabolic import ParabolicNetwork
+
+    k, ki, d, n = case
+    net = ParabolicNetwork(d, k, leader_law=PILeader(k, ki))
+    ops = ChainOperators(n, d)
+    a0, b, c = ops.A.toarray(), np.asarray(ops.B), ops.C_leader.toarray()
+    a = np.block([[a0 - b @ k @ c, -b @ ki], [c, np.zeros((2, 2))]])
+    max_re = float(np.linalg.eigvals(a).real.max())
+    lyap = lyapunov_certificate(net, n)
+    if lyap.verified:
+        assert max_re < 0, (lyap.reason, max_re)
+    else:
+        assert lyap.reason
+    bw = np.vstack([b, np.zeros((2, 2))])
+    outputs = {"w->leader_error": c, "w->formation_error": ops.C_z.toarray()}
+    for ch, cm in outputs.items():
+        cert = bounded_real_certificate(net, n, channel=ch)
+        if not cert.verified:
+            assert cert.reason
+            continue
+        assert max_re < 0
+        ref = _dense_hinf(a, bw, np.hstack([cm, np.zeros((cm.shape[0], 2))]))
+        assert cert.value is not None and cert.value >= ref * (1 - 1e-6), (ch, cert.value, ref)
