@@ -302,6 +302,29 @@ class EndsOperators:
     def n_states(self) -> int:
         return 2 * self.n_nodes
 
+    @property
+    def weights(self) -> FloatArray:
+        """Quadrature weights of the state nodes (each scheme defines its own)."""
+        raise NotImplementedError
+
+    @cached_property
+    def C_leader(self) -> sp.csr_matrix:
+        """Picks the leader's error y_N (2 × 2m); refused for a Dirichlet leader."""
+        if self.leader.dirichlet:
+            raise ParameterError(
+                "output 'leader_error' is the leader's position, which a Dirichlet leader "
+                "prescribes (y(1) = u): it is not a state; measure 'formation_error' or "
+                "'integral' instead"
+            )
+        m = self.n_nodes
+        return sp.csr_matrix((np.ones(2), ([0, 1], [m - 1, 2 * m - 1])), shape=(2, 2 * m))
+
+    @cached_property
+    def C_z(self) -> sp.csr_matrix:
+        """z = (I ⊗ W^{1/2}) y with the scheme's quadrature weights W (trapezoid on the
+        chain, LGL for the spectral scheme): |z|² is the quadrature of ∫|y|² (2m × 2m)."""
+        return sp.diags(np.tile(np.sqrt(self.weights), 2), format="csr")
+
     def split(self, state: ArrayLike) -> FloatArray:
         """Axis-major state(s) (..., 2m) → node values (..., m, 2)."""
         s = np.asarray(state)
@@ -495,23 +518,6 @@ class ParabolicChainOperators(EndsOperators):
             return np.zeros((self.n_states, 2))
         col = -(2.0 / self.chain.h) * self.diffusion + self.advection
         return np.asarray(np.kron(col, self._unit(0)[:, None]), dtype=float)
-
-    @cached_property
-    def C_leader(self) -> sp.csr_matrix:
-        """Picks the leader's error y_N (2 × 2m); refused for a Dirichlet leader."""
-        if self.leader.dirichlet:
-            raise ParameterError(
-                "output 'leader_error' is the leader's position, which a Dirichlet leader "
-                "prescribes (y(1) = u): it is not a state; measure 'formation_error' or "
-                "'integral' instead"
-            )
-        m = self.n_nodes
-        return sp.csr_matrix((np.ones(2), ([0, 1], [m - 1, 2 * m - 1])), shape=(2, 2 * m))
-
-    @cached_property
-    def C_z(self) -> sp.csr_matrix:
-        """z = (I ⊗ W^{1/2}) y, |z|² the trapezoid rule for ∫|y|² (2m × 2m)."""
-        return sp.diags(np.tile(np.sqrt(self.weights), 2), format="csr")
 
     def output_matrix(self, output: OutputSpec) -> sp.csr_matrix:
         """C of one output (``leader_error``, ``formation_error`` or ``integral``)."""

@@ -203,21 +203,6 @@ class SpectralOperators(EndsOperators):
             return np.zeros((self.n_states, 2))
         return self._column(0)
 
-    @cached_property
-    def C_leader(self) -> sp.csr_matrix:
-        if self.leader.dirichlet:
-            raise ParameterError(
-                "output 'leader_error' is the leader's position, which a Dirichlet leader "
-                "prescribes (y(1) = u): it is not a state"
-            )
-        m = self.n_nodes
-        return sp.csr_matrix((np.ones(2), ([0, 1], [m - 1, 2 * m - 1])), shape=(2, 2 * m))
-
-    @cached_property
-    def C_z(self) -> sp.csr_matrix:
-        """z = (I ⊗ W^{1/2}) y with the LGL weights: |z|² is the LGL quadrature of ∫|y|²."""
-        return sp.diags(np.tile(np.sqrt(self.weights), 2), format="csr")
-
     def output_matrix(self, output: OutputSpec) -> sp.csr_matrix:
         if output.kind == "leader_error":
             return self.C_leader
