@@ -259,8 +259,8 @@ class EndsOperators:
         leader: Boundary | None,
         disturbance_location: str,
         disturbance_profile: Profile | None,
-    ) -> tuple[Chain, Boundary, Profile]:
-        """Validate and store the shared fields; return (chain, leader, profile)."""
+    ) -> None:
+        """Validate and store the shared fields."""
         if not isinstance(chain, Chain):
             chain = Chain(chain)
         anchor = Boundary("dirichlet") if anchor is None else anchor
@@ -284,7 +284,6 @@ class EndsOperators:
         object.__setattr__(self, "leader", leader)
         object.__setattr__(self, "disturbance_location", disturbance_location)
         object.__setattr__(self, "disturbance_profile", profile)
-        return chain, leader, profile
 
     @cached_property
     def nodes(self) -> NDArray[np.intp]:
@@ -398,7 +397,7 @@ class ParabolicChainOperators(EndsOperators):
         disturbance_location: str = "leader",
         disturbance_profile: Profile | None = None,
     ) -> None:
-        chain, _, profile = self._set_common(
+        self._set_common(
             chain,
             diffusion,
             advection,
@@ -409,7 +408,7 @@ class ParabolicChainOperators(EndsOperators):
             disturbance_profile,
         )
         if disturbance_location == "distributed":
-            profile.check_grid(chain.n_agents, "disturbance.profile")
+            self.disturbance_profile.check_grid(self.chain.n_agents, "disturbance.profile")
 
     # -- grid ------------------------------------------------------------------------
     @cached_property

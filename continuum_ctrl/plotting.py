@@ -191,6 +191,19 @@ def plot_spatiotemporal(
     return ax
 
 
+def _draw_anchor(ax: Axes, res: SimulationResult) -> None:
+    """The anchor agent θ = 0 as a red star (paths and formation figures)."""
+    ax.plot(
+        *res.anchor,
+        "*",
+        color="tab:red",
+        markersize=13,
+        markeredgecolor="k",
+        label="anchor θ = 0",
+        zorder=5,
+    )
+
+
 def plot_paths(result: SimulationResult, ax: Axes | None = None) -> Axes:
     r"""Every agent's path in the x₁–x₂ plane with the target formation (Fig. 2, 4).
 
@@ -245,15 +258,7 @@ def plot_paths(result: SimulationResult, ax: Axes | None = None) -> Axes:
             )
         except ParameterError:
             pass
-    ax.plot(
-        *res.anchor,
-        "*",
-        color="tab:red",
-        markersize=13,
-        markeredgecolor="k",
-        label="anchor θ = 0",
-        zorder=5,
-    )
+    _draw_anchor(ax, res)
     drawn = "" if agents.size == res.n_agents else f" ({agents.size} of {res.n_agents} drawn)"
     ax.set_xlabel("x₁")
     ax.set_ylabel("x₂")
@@ -304,15 +309,7 @@ def plot_formation(
         linewidth=0.8,
         label=f"agents at t = {t:g}",
     )
-    ax.plot(
-        *res.anchor,
-        "*",
-        color="tab:red",
-        markersize=13,
-        markeredgecolor="k",
-        label="anchor θ = 0",
-        zorder=5,
-    )
+    _draw_anchor(ax, res)
     ax.set_xlabel("x₁")
     ax.set_ylabel("x₂")
     ax.set_aspect("equal", adjustable="datalim")

@@ -365,6 +365,14 @@ def _require_paper_case(network: FormationNetwork) -> None:
         raise ParameterError(f"`network`: {_PAPER_ONLY}")
 
 
+def _not_applicable(
+    kind: str, channel: str | None, structure: str, n_agents: int | Chain, t0: float
+) -> LMICertificate:
+    """'inconclusive' for a network wider than the paper's chain (no natural functional)."""
+    n = Chain(n_agents).n_agents if isinstance(n_agents, int) else n_agents.n_agents
+    return _certificate(kind, channel, structure, "inconclusive", _PAPER_ONLY, t0, n)
+
+
 def _chain(
     network: FormationNetwork, n_agents: int | Chain, weighting: str = "D-inverse"
 ) -> _Chain:
@@ -446,15 +454,7 @@ def natural_stability_certificate(
         ``margin`` = μ/‖AᵀP + PA‖∞; ``P`` the dense axis-major P for small chains.
     """
     if not network.is_paper_case:
-        return _certificate(
-            "lyapunov",
-            None,
-            "natural (D⁻¹⊗W)",
-            "inconclusive",
-            _PAPER_ONLY,
-            time.perf_counter(),
-            Chain(n_agents).n_agents if isinstance(n_agents, int) else n_agents.n_agents,
-        )
+        return _not_applicable("lyapunov", None, "natural (D⁻¹⊗W)", n_agents, time.perf_counter())
     t0 = time.perf_counter()
     ch = _chain(network, n_agents)
     structure = "natural (D⁻¹⊗W)"
@@ -520,14 +520,8 @@ def natural_decay_rate_certificate(
         ``kind="decay_rate"``, ``value`` the verified α, ``solver_value`` the estimate.
     """
     if not network.is_paper_case:
-        return _certificate(
-            "decay_rate",
-            None,
-            "natural (D⁻¹⊗W)",
-            "inconclusive",
-            _PAPER_ONLY,
-            time.perf_counter(),
-            Chain(n_agents).n_agents if isinstance(n_agents, int) else n_agents.n_agents,
+        return _not_applicable(
+            "decay_rate", None, "natural (D⁻¹⊗W)", n_agents, time.perf_counter()
         )
     t0 = time.perf_counter()
     ch = _chain(network, n_agents)
@@ -820,10 +814,7 @@ def natural_bounded_real_certificate(
     label = "D⁻¹ ⊗ W" if _weighting(weighting) == "D-inverse" else "I ⊗ W"
     structure = f"natural (c·{label.replace(' ', '')})"
     if not network.is_paper_case:
-        n_ag = n_agents if isinstance(n_agents, int) else n_agents.n_agents
-        return _certificate(
-            "bounded_real", channel, structure, "inconclusive", _PAPER_ONLY, t0, n_ag
-        )
+        return _not_applicable("bounded_real", channel, structure, n_agents, t0)
     ch = _chain(network, n_agents, weighting)
     op = channel_operator(network, ch.n_agents, channel)
     b = np.asarray(op.B[ch.perm], dtype=float)
